@@ -15,9 +15,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from apf_mujoco.output import OutputError, check_writable, write_json
-from apf_mujoco.planners import DEFAULT_PLANNER, PLANNERS, PlannerError, plan_case
-from apf_mujoco.scenario import ScenarioError, load_scenario
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.planners import DEFAULT_PLANNER, PLANNERS, PlannerError, plan_case
+from apf_mujoco.planning.scenario import ScenarioError, load_scenario
+from apf_mujoco.planning.world import WorldView
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
@@ -32,7 +32,7 @@ def _fmt(x: float, spec: str) -> str:
 
 def plan_results(scenario, cases, planner: str) -> list[dict]:
     """Plan every case (geometry only) and return SCENARIO.md result records."""
-    from apf_mujoco.planners import warm_up
+    from apf_mujoco.planning.planners import warm_up
 
     warm_up()
     out = []
@@ -146,7 +146,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     rows = plan_results(scenario, cases, args.planner)
     print_table(rows)
     if args.plot:
-        from apf_mujoco.plotting import plot_plans
+        from apf_mujoco.bench.plotting import plot_plans
 
         plot_plans(
             scenario,
@@ -216,7 +216,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     for v in videos.values():
         print(f"video written to {v}")
     if args.plot:
-        from apf_mujoco.plotting import plot_episode
+        from apf_mujoco.bench.plotting import plot_episode
 
         case, res = results[0]
         plot_episode(
@@ -262,7 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--plot", metavar="PATH", help="write a PNG of the plans (paper Fig. 13)")
     pl.set_defaults(func=cmd_plan)
 
-    from apf_mujoco.replanning import REPLANNERS
+    from apf_mujoco.planning.replanning import REPLANNERS
 
     ru = sub.add_parser("run", help="drive cases in MuJoCo (headless), optionally as videos")
     ru.add_argument("scenario", help="scenario file (YAML or JSON, see SCENARIO.md)")
@@ -297,10 +297,13 @@ def build_parser() -> argparse.ArgumentParser:
 #: Sub-commands handled by another module's ``main(argv)``.
 DELEGATED = {
     "reproduce": (
-        "apf_mujoco.reproduce",
+        "apf_mujoco.bench.reproduce",
         "regenerate the paper's experiments, peers and the optimum into a results folder",
     ),
-    "generate": ("apf_mujoco.random_worlds", "write a seeded random world as a scenario file"),
+    "generate": (
+        "apf_mujoco.bench.random_worlds",
+        "write a seeded random world as a scenario file",
+    ),
 }
 
 

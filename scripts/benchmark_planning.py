@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from apf_mujoco.planners import PLANNERS, plan, warm_up
-from apf_mujoco.reproduce import machine_description
-from apf_mujoco.scenario import load_scenario
-from apf_mujoco.shortest_path import shortest_path
-from apf_mujoco.world import WorldView
+from apf_mujoco.bench.reproduce import machine_description
+from apf_mujoco.bench.shortest_path import shortest_path
+from apf_mujoco.planning.planners import PLANNERS, plan, warm_up
+from apf_mujoco.planning.scenario import load_scenario
+from apf_mujoco.planning.world import WorldView
 
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "scenarios" / "paper_like.yaml"
 PAPER = {"improved-apf": (32.12, 2.1), "improved-apf-rs": (20.06, 3.6)}

@@ -29,10 +29,10 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+from apf_mujoco.bench.random_worlds import GenerationError, bounded_shortest_path, random_scenario
 from apf_mujoco.output import write_json
-from apf_mujoco.planners import plan, warm_up
-from apf_mujoco.random_worlds import GenerationError, bounded_shortest_path, random_scenario
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.planners import plan, warm_up
+from apf_mujoco.planning.world import WorldView
 
 PLANNERS: tuple[str, ...] = ("improved-apf-rs", "bidirectional-apf-rs", "apf")
 

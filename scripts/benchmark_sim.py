@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from apf_mujoco.planners import plan_case
-from apf_mujoco.scenario import load_scenario
+from apf_mujoco.planning.planners import plan_case
+from apf_mujoco.planning.scenario import load_scenario
 from apf_mujoco.sim.episode import run_episode
 from apf_mujoco.sim.scene import build_scene
 
@@ -102,7 +102,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-render", action="store_true")
     args = ap.parse_args()
-    from apf_mujoco.reproduce import machine_description
+    from apf_mujoco.bench.reproduce import machine_description
 
     print(f"machine: {machine_description()}\n")
     real_time_factor()

@@ -8,7 +8,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-from apf_mujoco.scenario import Box, Cylinder, Scenario
+from apf_mujoco.planning.scenario import Box, Cylinder, Scenario
 
 
 def _box_polygon(b: Box) -> Polygon:

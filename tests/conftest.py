@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from apf_mujoco.scenario import Scenario, load_scenario
+from apf_mujoco.planning.scenario import Scenario, load_scenario
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "shared" / "scenarios"
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from shapely.geometry import LineString, Point
 
-from apf_mujoco.forces import (
+from apf_mujoco.planning.forces import (
     attractive_force,
     improved_attractive_force,
     net_force,
@@ -16,9 +16,9 @@ from apf_mujoco.forces import (
     repulsive_magnitude,
     tangential_direction,
 )
-from apf_mujoco.geometry import FACE, ROUND, VERTEX, n_obstacles, obstacle_features
-from apf_mujoco.scenario import Box, Cylinder
-from apf_mujoco.world import WorldView, shape_polygon
+from apf_mujoco.planning.geometry import FACE, ROUND, VERTEX, n_obstacles, obstacle_features
+from apf_mujoco.planning.scenario import Box, Cylinder
+from apf_mujoco.planning.world import WorldView, shape_polygon
 
 
 def test_attraction_eq4_is_linear_in_distance():

@@ -7,8 +7,8 @@ import pytest
 from checks import length, path_segment_clearances, segment_cspace_clearance
 from conftest import known_cases, shared_scenario
 
-from apf_mujoco.planners import PLANNERS, PlannerError, plan, plan_case
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.planners import PLANNERS, PlannerError, plan, plan_case
+from apf_mujoco.planning.world import WorldView
 
 STATIC_CASES = known_cases("paper_like") + known_cases("traps")
 

@@ -1,4 +1,4 @@
-"""Figures (apf_mujoco.plotting): every function writes a complete, valid PNG."""
+"""Figures (apf_mujoco.bench.plotting): every function writes a complete, valid PNG."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from conftest import shared_scenario
 
-from apf_mujoco import plotting
-from apf_mujoco.planners import plan_case
+from apf_mujoco.bench import plotting
+from apf_mujoco.planning.planners import plan_case
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -53,7 +53,7 @@ def paper_plans():
 
 
 def test_import_is_cheap():
-    code = "import sys, apf_mujoco.plotting; print('matplotlib.pyplot' in sys.modules)"
+    code = "import sys, apf_mujoco.bench.plotting; print('matplotlib.pyplot' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
 

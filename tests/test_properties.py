@@ -27,9 +27,7 @@ from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
-from apf_mujoco.apf import apf_point_sequence, default_step_budget
-from apf_mujoco.planners import PlanResult, plan
-from apf_mujoco.random_worlds import (
+from apf_mujoco.bench.random_worlds import (
     GenerationError,
     bounded_shortest_path,
     main,
@@ -38,9 +36,11 @@ from apf_mujoco.random_worlds import (
     scenarios,
     write_scenario,
 )
-from apf_mujoco.scenario import Box, Cylinder, Scenario, load_scenario, scenario_from_dict
-from apf_mujoco.shortest_path import shortest_path
-from apf_mujoco.world import WorldView
+from apf_mujoco.bench.shortest_path import shortest_path
+from apf_mujoco.planning.apf import apf_point_sequence, default_step_budget
+from apf_mujoco.planning.planners import PlanResult, plan
+from apf_mujoco.planning.scenario import Box, Cylinder, Scenario, load_scenario, scenario_from_dict
+from apf_mujoco.planning.world import WorldView
 
 settings.register_profile(
     "ci",
@@ -395,7 +395,7 @@ def test_identical_inputs_give_identical_results(planner, scn):
 def test_failed_bidirectional_path_starts_at_start():
     # regression (found on random_scenario(104)): when both directions failed, the
     # reversed backward attempt was kept, and its path started where it got stuck
-    from apf_mujoco.bidirectional import Directed, pick_shorter
+    from apf_mujoco.planning.bidirectional import Directed, pick_shorter
 
     fwd = Directed(
         np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[0.0, 0.0], [1.0, 0.0]]), False, "wall_lap"

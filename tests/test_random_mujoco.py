@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apf_mujoco.random_worlds import random_scenario
+from apf_mujoco.bench.random_worlds import random_scenario
 from apf_mujoco.sim.episode import run_episode
 
 SEEDS = range(8)

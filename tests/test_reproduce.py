@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from apf_mujoco import peers
-from apf_mujoco.reproduce import (
+from apf_mujoco.bench import peers
+from apf_mujoco.bench.reproduce import (
     FIGURES,
     PAPER,
     PEER_LABELS,
@@ -27,8 +27,8 @@ from apf_mujoco.reproduce import (
     summary_table,
     without_timing,
 )
-from apf_mujoco.scenario import Box
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.scenario import Box
+from apf_mujoco.planning.world import WorldView
 
 PNG = b"\x89PNG\r\n\x1a\n"
 TOL = 1e-6

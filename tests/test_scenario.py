@@ -1,4 +1,4 @@
-"""Tests for apf_mujoco.scenario: the shared scenario files, validation and motion."""
+"""Tests for apf_mujoco.planning.scenario: the shared scenario files, validation and motion."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from typing import Any
 import pytest
 import yaml
 
-from apf_mujoco.scenario import (
+from apf_mujoco.planning.scenario import (
     Box,
     Case,
     Cylinder,

@@ -71,8 +71,8 @@ def test_unknown_world_works_from_sensing_alone():
     case = scn.case("u-trap-unknown")
     blind = dataclasses.replace(scn, obstacles=())  # what a planner could know: nothing
 
-    from apf_mujoco.replanning import Replanner
-    from apf_mujoco.world import WorldView
+    from apf_mujoco.planning.replanning import Replanner
+    from apf_mujoco.planning.world import WorldView
 
     assert not WorldView.for_case(scn, case).has_geometry  # structurally nothing known
     assert not Replanner(scn, case).view(0.0, None).has_geometry
@@ -110,8 +110,8 @@ def test_episode_is_deterministic_under_a_seed():
 def test_bad_inputs_to_the_episode_are_clear_errors():
     import dataclasses
 
-    from apf_mujoco.planners import PlannerError
-    from apf_mujoco.replanning import Replanner
+    from apf_mujoco.planning.planners import PlannerError
+    from apf_mujoco.planning.replanning import Replanner
 
     scn = shared_scenario("dynamic")
     case = scn.case("unknown-static")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apf_mujoco.scenario import scenario_from_dict
+from apf_mujoco.planning.scenario import scenario_from_dict
 from apf_mujoco.sim.controller import PathTracker, polyline_distance
 from apf_mujoco.sim.scene import build_scene
 

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from conftest import RESULT_FIELDS, shared_scenario
 
-from apf_mujoco.planners import PlanResult
-from apf_mujoco.scenario import scenario_from_dict
+from apf_mujoco.planning.planners import PlanResult
+from apf_mujoco.planning.scenario import scenario_from_dict
 from apf_mujoco.sim.controller import polyline_distance
 from apf_mujoco.sim.episode import run_episode
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from apf_mujoco.scenario import Box, Cylinder, scenario_from_dict
+from apf_mujoco.planning.scenario import Box, Cylinder, scenario_from_dict
 from apf_mujoco.sim.scene import RAY_HEIGHT, build_scene
 
 TOL = 1e-3  # the brief's bound; the measured agreement is ~1e-12 m

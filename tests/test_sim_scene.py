@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import SCENARIO_DIR
 
-from apf_mujoco.scenario import Box, Cylinder, load_scenario, scenario_from_dict
+from apf_mujoco.planning.scenario import Box, Cylinder, load_scenario, scenario_from_dict
 from apf_mujoco.sim.scene import OBSTACLE_HEIGHT, RAY_HEIGHT, build_scene
 
 SCENARIO_FILES = sorted(SCENARIO_DIR.glob("*.yaml"))

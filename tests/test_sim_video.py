@@ -6,7 +6,7 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from apf_mujoco.scenario import scenario_from_dict
+from apf_mujoco.planning.scenario import scenario_from_dict
 from apf_mujoco.sim.render import APF_RGBA, RS_RGBA, EpisodeRenderer, record_episode
 from apf_mujoco.sim.scene import build_scene
 

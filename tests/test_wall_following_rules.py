@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apf_mujoco.perception import scan_obstacles, simulate_scan, visible_sides
-from apf_mujoco.scenario import Box
-from apf_mujoco.wall_following import choose_side_sensed, follow_wall_sensed
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.perception import scan_obstacles, simulate_scan, visible_sides
+from apf_mujoco.planning.scenario import Box
+from apf_mujoco.planning.wall_following import choose_side_sensed, follow_wall_sensed
+from apf_mujoco.planning.world import WorldView
 
 Q = np.array([5.0, 5.0])
 GOAL = np.array([15.0, 5.0])
@@ -91,8 +91,8 @@ def test_visible_sides_distinguish_an_edge_from_the_range_limit():
 
 def test_replanner_keeps_its_side_at_a_repeated_stop():
     """Rule (d) draws a random side; back at the same stop the side is kept."""
-    from apf_mujoco.replanning import Replanner
-    from apf_mujoco.scenario import scenario_from_dict
+    from apf_mujoco.planning.replanning import Replanner
+    from apf_mujoco.planning.scenario import scenario_from_dict
 
     scn = scenario_from_dict(
         {

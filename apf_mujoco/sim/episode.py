@@ -1,7 +1,7 @@
 """Closed-loop episodes: plan a case, drive the plan in MuJoCo, report what happened.
 
 :func:`run_episode` builds the scene of one case (:func:`~apf_mujoco.sim.scene.build_scene`),
-plans once with :func:`apf_mujoco.planners.plan_case` from the case's a-priori world view,
+plans once with :func:`apf_mujoco.planning.planners.plan_case` from the case's a-priori world view,
 and tracks the planned path with :class:`~apf_mujoco.sim.controller.PathTracker`:
 
 * every control step (``control_hz``): an optional ``control_hook`` may hand over a new
@@ -17,7 +17,7 @@ A plan that fails ends the episode before any simulation, with the planner's rea
 
 **Replanning** (paper Sections 4.4-4.6): when the target moves, obstacles move, or
 the world is only partially known or unknown, the episode instead replans every
-control step with :class:`apf_mujoco.replanning.Replanner`, from the robot's
+control step with :class:`apf_mujoco.planning.replanning.Replanner`, from the robot's
 position to the target's current position, fed with the rangefinder scan
 (:func:`scan_from_scene`). ``replan=True/False`` forces either mode.
 
@@ -37,13 +37,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from apf_mujoco.perception import Scan
-from apf_mujoco.scenario import Case, Scenario
+from apf_mujoco.planning.perception import Scan
+from apf_mujoco.planning.scenario import Case, Scenario
 from apf_mujoco.sim.controller import PathTracker, polyline_distance
 from apf_mujoco.sim.scene import Scene, build_scene
 
 if TYPE_CHECKING:
-    from apf_mujoco.planners import PlanResult
+    from apf_mujoco.planning.planners import PlanResult
 
 __all__ = ["EpisodeContext", "EpisodeResult", "run_episode"]
 
@@ -241,9 +241,9 @@ def run_episode(
     replan_times: list[float] = []
     replanner = None
     if replanning and plan is None and control_hook is None:
-        from apf_mujoco.planners import warm_up
-        from apf_mujoco.replanning import Replanner
-        from apf_mujoco.replanning import warm_up as warm_up_sensed
+        from apf_mujoco.planning.planners import warm_up
+        from apf_mujoco.planning.replanning import Replanner
+        from apf_mujoco.planning.replanning import warm_up as warm_up_sensed
 
         warm_up()
         warm_up_sensed()
@@ -266,7 +266,7 @@ def run_episode(
             return res
 
     if plan is None:
-        from apf_mujoco.planners import plan_case, warm_up  # lazy: the planner is heavy
+        from apf_mujoco.planning.planners import plan_case, warm_up  # lazy: the planner is heavy
 
         warm_up()  # one-time JIT compilation, charged neither to plan_time_ms nor wall_time_s
         wall0 = time.perf_counter()

@@ -40,7 +40,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from apf_mujoco.scenario import Box, Case, Cylinder, Scenario
+from apf_mujoco.planning.scenario import Box, Case, Cylinder, Scenario
 
 __all__ = [
     "DEFAULT_ROBOT_XML",

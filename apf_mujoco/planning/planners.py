@@ -22,12 +22,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apf_mujoco.apf import apf_point_sequence
-from apf_mujoco.bidirectional import Directed, bidirectional
-from apf_mujoco.geometry import path_clearances, polyline_length
-from apf_mujoco.regression_search import regression_search
-from apf_mujoco.scenario import Case, Params, Scenario
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.apf import apf_point_sequence
+from apf_mujoco.planning.bidirectional import Directed, bidirectional
+from apf_mujoco.planning.geometry import path_clearances, polyline_length
+from apf_mujoco.planning.regression_search import regression_search
+from apf_mujoco.planning.scenario import Case, Params, Scenario
+from apf_mujoco.planning.world import WorldView
 
 PLANNERS: tuple[str, ...] = ("apf", "improved-apf", "improved-apf-rs", "bidirectional-apf-rs")
 DEFAULT_PLANNER = "improved-apf-rs"
@@ -150,7 +150,7 @@ def warm_up() -> None:
     charged with it. Cheap after the first run (the machine code is cached)."""
     if _warm:
         return
-    from apf_mujoco.scenario import Box, Cylinder
+    from apf_mujoco.planning.scenario import Box, Cylinder
 
     world = WorldView.from_shapes(
         (6.0, 6.0), 0.2, [Box((3.0, 3.0), (0.4, 2.0)), Cylinder((3.0, 5.0), 0.3)]

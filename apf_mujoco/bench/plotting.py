@@ -15,7 +15,7 @@ functions, so importing this module is cheap. Every ``plot_*`` function writes a
 PNG atomically (a temporary file in the target directory, then
 :func:`os.replace`), creates missing parent directories and returns the path.
 
-Run ``python -m apf_mujoco.plotting SCENARIO OUT.png`` to plan every known case
+Run ``python -m apf_mujoco.bench.plotting SCENARIO OUT.png`` to plan every known case
 of a scenario file and draw them all in one figure.
 """
 
@@ -32,14 +32,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from apf_mujoco.output import atomic_path
-from apf_mujoco.scenario import Box, Case, Cylinder, Scenario
+from apf_mujoco.planning.scenario import Box, Case, Cylinder, Scenario
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 
-    from apf_mujoco.planners import PlanResult
+    from apf_mujoco.planning.planners import PlanResult
 
 __all__ = [
     "APF_COLOR",
@@ -472,12 +472,12 @@ def plot_episode(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m apf_mujoco.plotting SCENARIO OUT.png``: plan and draw the known cases."""
-    from apf_mujoco.planners import DEFAULT_PLANNER, PLANNERS, plan_case
-    from apf_mujoco.scenario import ScenarioError, load_scenario
+    """``python -m apf_mujoco.bench.plotting SCENARIO OUT.png``: plan and draw the known cases."""
+    from apf_mujoco.planning.planners import DEFAULT_PLANNER, PLANNERS, plan_case
+    from apf_mujoco.planning.scenario import ScenarioError, load_scenario
 
     parser = argparse.ArgumentParser(
-        prog="python -m apf_mujoco.plotting",
+        prog="python -m apf_mujoco.bench.plotting",
         description="Plan every known case of a scenario and draw them in one figure.",
     )
     parser.add_argument("scenario", help="scenario file (YAML or JSON)")
@@ -499,8 +499,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     results = [(c, plan_case(scn, c, args.planner)) for c in cases]
     optimum: dict[str, np.ndarray] | None = None
     if args.shortest:
-        from apf_mujoco.shortest_path import shortest_path
-        from apf_mujoco.world import WorldView
+        from apf_mujoco.bench.shortest_path import shortest_path
+        from apf_mujoco.planning.world import WorldView
 
         optimum = {}
         for c in cases:

@@ -2,7 +2,7 @@
 
 A :class:`WorldView` is all the planning core ever sees -- never a MuJoCo
 model. It holds known shapes (boxes, circles, the border) and/or sensed points,
-packed for the compiled queries of :mod:`apf_mujoco.geometry`, and lazily the
+packed for the compiled queries of :mod:`apf_mujoco.planning.geometry`, and lazily the
 shapely polygons of the free configuration space used by wall-following
 (Section 4.2, Fig. 7) and by the reachability check.
 
@@ -24,8 +24,8 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon, box
 
-from apf_mujoco.geometry import clearance, point_clearances, segment_clearance
-from apf_mujoco.scenario import Box, Case, Cylinder, Scenario
+from apf_mujoco.planning.geometry import clearance, point_clearances, segment_clearance
+from apf_mujoco.planning.scenario import Box, Case, Cylinder, Scenario
 
 #: Segments used per quarter circle when a circle is turned into a polygon.
 CIRCLE_QUAD_SEGS = 16
@@ -150,7 +150,7 @@ class WorldView:
     # -- queries (compiled) -----------------------------------------------
     @property
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(boxes, circles, points, bounds)`` for :mod:`apf_mujoco.geometry`."""
+        """``(boxes, circles, points, bounds)`` for :mod:`apf_mujoco.planning.geometry`."""
         return self.box_array, self.circle_array, self.points, self.bounds  # type: ignore[attr-defined]
 
     @property

@@ -42,8 +42,8 @@ from typing import Any
 
 import numpy as np
 
-from apf_mujoco.geometry import polyline_length
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.geometry import polyline_length
+from apf_mujoco.planning.world import WorldView
 
 __all__ = [
     "PEER_PLANNERS",

@@ -25,9 +25,14 @@ import shapely
 from numba import njit
 from shapely.geometry import LineString, MultiPolygon, Point
 
-from apf_mujoco.geometry import n_obstacles, obstacle_features, path_clearances, segment_clearance
-from apf_mujoco.perception import Scan, visible_sides
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.geometry import (
+    n_obstacles,
+    obstacle_features,
+    path_clearances,
+    segment_clearance,
+)
+from apf_mujoco.planning.perception import Scan, visible_sides
+from apf_mujoco.planning.world import WorldView
 
 
 @dataclass(frozen=True)

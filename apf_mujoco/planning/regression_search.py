@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from apf_mujoco.geometry import segment_clearance
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.geometry import segment_clearance
+from apf_mujoco.planning.world import WorldView
 
 
 @njit(cache=True)

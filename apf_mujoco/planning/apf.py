@@ -2,10 +2,10 @@
 
 ``q_{i+1} = q_i + step * F(q_i) / |F(q_i)|`` (paper Section 2, eq. (12)),
 stopped when the goal is within one step, when the robot is stuck
-(:mod:`apf_mujoco.local_minimum`) or when the step budget is spent. A step
+(:mod:`apf_mujoco.planning.local_minimum`) or when the step budget is spent. A step
 that would end inside or cross a C-space obstacle is never taken: the loop
 stops with ``BLOCKED`` instead, which the improved planner treats like a local
-minimum and escapes by wall-following (:mod:`apf_mujoco.wall_following`).
+minimum and escapes by wall-following (:mod:`apf_mujoco.planning.wall_following`).
 
 The loop is compiled (numba); one call runs until an event, so a whole plan
 costs a handful of Python calls.
@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from apf_mujoco.forces import net_force
-from apf_mujoco.geometry import obstacle_features, segment_clearance
-from apf_mujoco.local_minimum import (
+from apf_mujoco.planning.forces import net_force
+from apf_mujoco.planning.geometry import obstacle_features, segment_clearance
+from apf_mujoco.planning.local_minimum import (
     BLOCKED,
     LOCAL_MINIMUM,
     MAX_STEPS,
@@ -34,9 +34,9 @@ from apf_mujoco.local_minimum import (
     is_oscillating,
     lacks_progress,
 )
-from apf_mujoco.scenario import Params
-from apf_mujoco.wall_following import follow_wall_known
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.scenario import Params
+from apf_mujoco.planning.wall_following import follow_wall_known
+from apf_mujoco.planning.world import WorldView
 
 
 @njit(cache=True)
@@ -70,7 +70,7 @@ def apf_steps(
     ``params`` = ``[k, d, eta, rho0, d_ob, d_gr, D0, step]`` (Table 1),
     ``criteria`` = :meth:`StuckCriteria.as_array`. ``out[0]`` is ``q``; at most
     ``len(out) - 1`` steps are taken. Returns ``(n_points, status, |F|)`` with a
-    status of :mod:`apf_mujoco.local_minimum` (``MAX_STEPS`` when ``out`` filled up).
+    status of :mod:`apf_mujoco.planning.local_minimum` (``MAX_STEPS`` when ``out`` filled up).
     """
     k = params[0]
     d = params[1]

@@ -19,7 +19,7 @@ import numpy as np
 import shapely
 from extremitypathfinder import PolygonEnvironment
 
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.world import WorldView
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apf_mujoco.geometry import polyline_length
+from apf_mujoco.planning.geometry import polyline_length
 
 
 @dataclass(frozen=True)

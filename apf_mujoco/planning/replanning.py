@@ -3,7 +3,7 @@
 
 :class:`Replanner` is the reactive form of the planner. Each control step it
 gets the robot position, the target's current position and (when the robot
-senses) a rangefinder :class:`~apf_mujoco.perception.Scan`, builds the world
+senses) a rangefinder :class:`~apf_mujoco.planning.perception.Scan`, builds the world
 view the case's knowledge level allows, and returns a fresh plan from the
 robot to the target:
 
@@ -11,7 +11,7 @@ robot to the target:
 * **partial**: the static map plus the scan's hits that the map does not
   explain (moving obstacles are seen only this way);
 * **unknown**: only what the rangefinders have seen (remembered in an
-  :class:`~apf_mujoco.perception.ObstacleMemory`, plus the current scan). The
+  :class:`~apf_mujoco.planning.perception.ObstacleMemory`, plus the current scan). The
   view holds no obstacle geometry at all.
 
 It keeps one piece of state across steps, the wall-following mode: once the
@@ -32,18 +32,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apf_mujoco.apf import apf_point_sequence
-from apf_mujoco.perception import ObstacleMemory, Scan, scan_obstacles
-from apf_mujoco.planners import PlannerError, PlanResult
-from apf_mujoco.regression_search import regression_search
-from apf_mujoco.scenario import Case, Params, Scenario
-from apf_mujoco.wall_following import (
+from apf_mujoco.planning.apf import apf_point_sequence
+from apf_mujoco.planning.perception import ObstacleMemory, Scan, scan_obstacles
+from apf_mujoco.planning.planners import PlannerError, PlanResult
+from apf_mujoco.planning.regression_search import regression_search
+from apf_mujoco.planning.scenario import Case, Params, Scenario
+from apf_mujoco.planning.wall_following import (
     choose_side_sensed,
     follow_wall_known,
     follow_wall_sensed,
     shorter_side,
 )
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.world import WorldView
 
 REPLANNERS = ("apf", "improved-apf", "improved-apf-rs")
 
@@ -235,9 +235,9 @@ def warm_up() -> None:
     """Compile the sensed-world kernels once (contour following, point features)."""
     if _warm:
         return
-    from apf_mujoco.perception import simulate_scan
-    from apf_mujoco.scenario import Box
-    from apf_mujoco.wall_following import follow_wall_sensed
+    from apf_mujoco.planning.perception import simulate_scan
+    from apf_mujoco.planning.scenario import Box
+    from apf_mujoco.planning.wall_following import follow_wall_sensed
 
     scan = simulate_scan((2.0, 3.0), [Box((4.0, 3.0), (0.4, 3.0))], 3.0, 36)
     pts, groups = scan_obstacles(scan)

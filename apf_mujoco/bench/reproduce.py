@@ -15,7 +15,7 @@ static (Figs. 13-15)   the ten ``paper_like`` cases: success of the
                        (C++). ``fig13_paths.png``, ``fig14_path_length.png``,
                        ``fig15_plan_time.png``
 peers                  OMPL RRTConnect and RRT* (each + ``simplifyMax``) on the
-                       same C-space keeping ``D0`` (:mod:`apf_mujoco.peers`),
+                       same C-space keeping ``D0`` (:mod:`apf_mujoco.bench.peers`),
                        in the same tables; plus RRT* given our RS plan time
                        ("at equal time")
 moving (Fig. 17)       control steps to catch each moving target of
@@ -43,7 +43,7 @@ Timing: each job measures its plan times itself, one plan after the other; with
 they compete for caches and memory bandwidth (and for the cores, if there are
 fewer). ``workers=1`` gives the quietest times.
 
-Run ``python -m apf_mujoco.reproduce --out DIR [--fast] [--workers N] [--seed S]``.
+Run ``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]``.
 ``--fast`` is a smoke run (cases c1-c3, one moving target, three values per
 parameter, three repeats, a short RRT* budget) that takes well under a minute.
 """
@@ -72,7 +72,7 @@ import numpy as np
 
 from apf_mujoco import __version__
 from apf_mujoco.output import OutputError, atomic_path, check_writable, write_json
-from apf_mujoco.scenario import Scenario, load_scenario
+from apf_mujoco.planning.scenario import Scenario, load_scenario
 
 __all__ = [
     "FIGURES",
@@ -88,7 +88,7 @@ __all__ = [
 ]
 
 #: The shared scenario files, beside the repository (``/work/shared/scenarios``).
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "shared" / "scenarios"
+SCENARIO_DIR = Path(__file__).resolve().parents[3] / "shared" / "scenarios"
 PAPER_CITATION = (
     "G. Li, Y. Tamura, A. Yamashita, H. Asama, Effective improved artificial potential "
     "field-based regression search method for autonomous mobile robot path planning, "
@@ -243,10 +243,10 @@ def _scenario(path: str) -> Scenario:
 
 def _warm_up() -> None:
     """Load the compiled kernels (and OMPL) so that no timed plan pays for it."""
-    from apf_mujoco.peers import ompl_available, plan_ompl
-    from apf_mujoco.planners import warm_up
-    from apf_mujoco.scenario import Box
-    from apf_mujoco.world import WorldView
+    from apf_mujoco.bench.peers import ompl_available, plan_ompl
+    from apf_mujoco.planning.planners import warm_up
+    from apf_mujoco.planning.scenario import Box
+    from apf_mujoco.planning.world import WorldView
 
     warm_up()
     world = WorldView.from_shapes((6.0, 6.0), 0.2, [Box((3.0, 3.0), (0.4, 2.0))])
@@ -281,8 +281,8 @@ def _peer_summary(runs: Sequence[Any]) -> dict[str, Any]:
 
 def _job_optimum(cfg: RunConfig, names: tuple[str, ...]) -> dict[str, Any]:
     """The true shortest paths (one visibility graph for all cases)."""
-    from apf_mujoco.shortest_path import shortest_path
-    from apf_mujoco.world import WorldView
+    from apf_mujoco.bench.shortest_path import shortest_path
+    from apf_mujoco.planning.world import WorldView
 
     scn = _scenario(str(cfg.static_file))
     out = {}
@@ -295,9 +295,9 @@ def _job_optimum(cfg: RunConfig, names: tuple[str, ...]) -> dict[str, Any]:
 
 def _job_static(cfg: RunConfig, name: str) -> dict[str, Any]:
     """Figs. 13-15 and 25-26 for one case: our four planners and the OMPL peers."""
-    from apf_mujoco.peers import ompl_available, plan_ompl
-    from apf_mujoco.planners import plan
-    from apf_mujoco.world import WorldView
+    from apf_mujoco.bench.peers import ompl_available, plan_ompl
+    from apf_mujoco.planning.planners import plan
+    from apf_mujoco.planning.world import WorldView
 
     scn = _scenario(str(cfg.static_file))
     case = scn.case(name)
@@ -376,8 +376,8 @@ def _job_moving(cfg: RunConfig, name: str, planner: str) -> dict[str, Any]:
 
 def _job_param(cfg: RunConfig, param: str, value: float) -> dict[str, Any]:
     """Figs. 22-24 at one parameter value: both planners on the study's cases."""
-    from apf_mujoco.planners import plan
-    from apf_mujoco.world import WorldView
+    from apf_mujoco.planning.planners import plan
+    from apf_mujoco.planning.world import WorldView
 
     base = _scenario(str(cfg.static_file))
     params = base.with_params(**{param: value}).params
@@ -609,7 +609,7 @@ def without_timing(data: Any) -> Any:
 
 
 def _figures(out: Path, cfg: RunConfig, data: dict[str, Any], res: dict) -> list[str]:
-    from apf_mujoco.plotting import plot_bar_per_case, plot_parameter_study, plot_plans
+    from apf_mujoco.bench.plotting import plot_bar_per_case, plot_parameter_study, plot_plans
 
     scn = _scenario(str(cfg.static_file))
     st = data["static"]
@@ -763,7 +763,8 @@ def _markdown(data: dict[str, Any]) -> str:
     if peers:
         p = st["peers"]
         L += [
-            f"OMPL peers (`apf_mujoco.peers`): same C-space, clearance D0 = {p['clearance']:g} m "
+            "OMPL peers (`apf_mujoco.bench.peers`): same C-space, "
+            f"clearance D0 = {p['clearance']:g} m "
             "(start and goal exempt), exact segment checks; RRTConnect until its first "
             f"solution, RRT* for {p['RRTstar_budget_ms']:g} ms, both then `simplifyMax`. "
             f"Median over {p['RRTConnect_runs']} / {p['RRTstar_runs']} seeds.",
@@ -1105,7 +1106,7 @@ def _count(minimum: int) -> Callable[[str], int]:
 
 
 def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
-    """``python -m apf_mujoco.reproduce --out DIR [--fast] [--workers N] [--seed S]``."""
+    """``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]``."""
     parser = _Parser(
         prog=prog or "apf-mujoco reproduce",
         description="Regenerate the paper's tables and figures (Figs. 13-17, 22-26) from scratch.",

@@ -1,9 +1,9 @@
 """Force fields of the traditional and the improved APF (paper Section 2 and 4.1).
 
 One function per equation, compiled with numba so that the APF stepping loop
-(:mod:`apf_mujoco.apf`) can call them without Python overhead; they are plain
+(:mod:`apf_mujoco.planning.apf`) can call them without Python overhead; they are plain
 callables from Python too. Positions are C-space robot-centre positions,
-``rho`` is the C-space clearance to an obstacle (:mod:`apf_mujoco.geometry`).
+``rho`` is the C-space clearance to an obstacle (:mod:`apf_mujoco.planning.geometry`).
 
 Tangent direction (Figs. 5-6)
 -----------------------------
@@ -20,7 +20,7 @@ successive replans from slightly different positions; and an obstacle keeps the
 side chosen for it as long as the robot stays within ``rho0`` of it (hysteresis
 against chattering between the two sides). Sensed points count as a circle only
 at an end of what was seen of their obstacle; inside a seen outline they are a
-face (see :mod:`apf_mujoco.geometry`).
+face (see :mod:`apf_mujoco.planning.geometry`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import math
 
 from numba import njit
 
-from apf_mujoco.geometry import FACE
+from apf_mujoco.planning.geometry import FACE
 
 #: sin(15 deg): attraction within 15 degrees of dead-ahead counts as a tie (turn left).
 TANGENT_DEAD_BAND = 0.2588
@@ -122,7 +122,7 @@ def net_force(
     """Total force at ``q``: attraction plus the repulsion of every obstacle.
 
     ``features`` is the per-obstacle ``[rho, nx, ny, kind]`` table of
-    :func:`apf_mujoco.geometry.obstacle_features`; ``goal_clearances`` the
+    :func:`apf_mujoco.planning.geometry.obstacle_features`; ``goal_clearances`` the
     goal's clearance per obstacle; ``sides`` the tangent side memory (updated in
     place). ``improved=False`` gives the traditional APF (eqs. (4), (10), (12));
     ``improved=True`` the improved one (eqs. (16), (20) and Figs. 5-6).

@@ -240,7 +240,7 @@ def simulate_scan(
     The geometric twin of MuJoCo's rangefinders, for tests and benchmarks of
     the planning core without a simulator.
     """
-    from apf_mujoco.scenario import Cylinder
+    from apf_mujoco.planning.scenario import Cylinder
 
     o = np.asarray(origin, dtype=float)
     u = ring_directions(n_rays, yaw)

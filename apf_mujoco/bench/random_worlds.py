@@ -3,7 +3,7 @@
 :func:`random_scenario` builds a world of randomly placed boxes and cylinders
 with random planning cases in it, deterministically from an integer seed (a
 :class:`numpy.random.Generator`). The result is built through
-:func:`~apf_mujoco.scenario.scenario_from_dict`, so it satisfies every validity
+:func:`~apf_mujoco.planning.scenario.scenario_from_dict`, so it satisfies every validity
 rule of ``SCENARIO.md``. The ``solvable`` switch asks for worlds whose goal is
 (``True``) or is not (``False``) in the start's connected component of free
 C-space, as decided by :meth:`WorldView.connected`; an unsolvable case that
@@ -15,7 +15,7 @@ through :func:`scenario_from_dict`), :func:`write_scenario` writes it as YAML
 atomically, :func:`scenarios` is a Hypothesis strategy, and :func:`main` is the
 command line::
 
-    python -m apf_mujoco.random_worlds OUT.yaml --seed 3 --obstacles 5-40 --cases 2
+    python -m apf_mujoco.bench.random_worlds OUT.yaml --seed 3 --obstacles 5-40 --cases 2
 """
 
 from __future__ import annotations
@@ -34,8 +34,9 @@ import yaml
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
+from apf_mujoco.bench.shortest_path import ShortestPath, shortest_path
 from apf_mujoco.output import atomic_path
-from apf_mujoco.scenario import (
+from apf_mujoco.planning.scenario import (
     KNOWLEDGE_LEVELS,
     Box,
     Case,
@@ -46,8 +47,7 @@ from apf_mujoco.scenario import (
     Scenario,
     scenario_from_dict,
 )
-from apf_mujoco.shortest_path import ShortestPath, shortest_path
-from apf_mujoco.world import WorldView
+from apf_mujoco.planning.world import WorldView
 
 if TYPE_CHECKING:
     from hypothesis.strategies import SearchStrategy
@@ -374,7 +374,7 @@ def bounded_shortest_path(
     goal: Sequence[float],
     upper: float | None = None,
 ) -> ShortestPath:
-    """:func:`~apf_mujoco.shortest_path.shortest_path` (clearance 0), the same
+    """:func:`~apf_mujoco.bench.shortest_path.shortest_path` (clearance 0), the same
     result, computed much faster in cluttered worlds.
 
     Building the visibility graph of the whole free space costs seconds with
@@ -609,7 +609,7 @@ def _positive_float(text: str) -> float:
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of :func:`main` (errors raise instead of exiting)."""
     ap = _Parser(
-        prog=prog or "python -m apf_mujoco.random_worlds",
+        prog=prog or "python -m apf_mujoco.bench.random_worlds",
         description="Write a seeded random scenario file (boxes, cylinders, random cases).",
     )
     ap.add_argument("out", metavar="OUT.yaml", help="scenario file to write")
