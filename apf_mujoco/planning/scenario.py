@@ -696,14 +696,37 @@ def _parse_json(text: str, source: str) -> object:
         ) from None
 
 
+def packaged_scenario(name: str) -> Path | None:
+    """The scenario file shipped with the package under ``name``, if any.
+
+    Only a bare name (no folder) counts: ``paper_like`` or ``paper_like.yaml``.
+    """
+    if not name or Path(name).name != name:
+        return None
+    from apf_mujoco import scenarios
+
+    return scenarios.path(name)
+
+
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
-    """Read and validate a scenario file (``.json`` as JSON, anything else as YAML)."""
+    """Read and validate a scenario file (``.json`` as JSON, anything else as YAML).
+
+    A ``path`` that names no existing file but the name of a packaged example
+    (``"paper_like"``, see :mod:`apf_mujoco.scenarios`) loads that example.
+    """
     source = os.fspath(path)
     file = Path(source)
+    if not file.exists() and (packaged := packaged_scenario(source)) is not None:
+        file = packaged
     try:
         text = file.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
-        raise ScenarioError(source, "", "file not found") from None
+        from apf_mujoco import scenarios
+
+        known = ", ".join(scenarios.names()) or "none"
+        raise ScenarioError(
+            source, "", f"file not found (nor a packaged scenario name; packaged: {known})"
+        ) from None
     except IsADirectoryError:
         raise ScenarioError(source, "", "is a directory, not a scenario file") from None
     except UnicodeDecodeError as err:
