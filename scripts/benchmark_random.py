@@ -29,7 +29,8 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from apf_mujoco.bench.random_worlds import GenerationError, bounded_shortest_path, random_scenario
+from apf_mujoco.bench.random_worlds import GenerationError, random_scenario
+from apf_mujoco.bench.shortest_path import bounded_shortest_path
 from apf_mujoco.output import write_json
 from apf_mujoco.planning.planners import plan, warm_up
 from apf_mujoco.planning.world import WorldView

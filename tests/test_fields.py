@@ -16,7 +16,7 @@ from apf_mujoco.planning.forces import (
     repulsive_magnitude,
     tangential_direction,
 )
-from apf_mujoco.planning.geometry import FACE, ROUND, VERTEX, n_obstacles, obstacle_features
+from apf_mujoco.planning.geometry import FACE, ROUND, VERTEX, obstacle_features
 from apf_mujoco.planning.scenario import Box, Cylinder
 from apf_mujoco.planning.world import WorldView, shape_polygon
 
@@ -66,18 +66,8 @@ def test_tangent_turns_towards_the_attraction_and_keeps_its_side():
 
 
 def _features(world: WorldView, q):
-    out = np.empty((n_obstacles(world.box_array, world.circle_array, world.n_groups), 4))
-    obstacle_features(
-        q[0],
-        q[1],
-        world.box_array,
-        world.circle_array,
-        world.points,
-        world.groups,
-        world.n_groups,
-        world.bounds,
-        out,
-    )
+    out = np.empty((world.kernel.n_obstacles, 4))
+    obstacle_features(q[0], q[1], world.kernel, out)
     return out
 
 

@@ -27,16 +27,9 @@ from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
-from apf_mujoco.bench.random_worlds import (
-    GenerationError,
-    bounded_shortest_path,
-    main,
-    random_scenario,
-    scenario_to_dict,
-    scenarios,
-    write_scenario,
-)
-from apf_mujoco.bench.shortest_path import shortest_path
+from apf_mujoco.bench.random_worlds import GenerationError, main, random_scenario, scenarios
+from apf_mujoco.bench.scenario_writer import scenario_to_dict, write_scenario
+from apf_mujoco.bench.shortest_path import bounded_shortest_path, shortest_path
 from apf_mujoco.planning.apf import apf_point_sequence, default_step_budget
 from apf_mujoco.planning.planners import PlanResult, plan
 from apf_mujoco.planning.scenario import Box, Cylinder, Scenario, load_scenario, scenario_from_dict
@@ -395,13 +388,13 @@ def test_identical_inputs_give_identical_results(planner, scn):
 def test_failed_bidirectional_path_starts_at_start():
     # regression (found on random_scenario(104)): when both directions failed, the
     # reversed backward attempt was kept, and its path started where it got stuck
-    from apf_mujoco.planning.bidirectional import Directed, pick_shorter
+    from apf_mujoco.planning.bidirectional import OneWayPlan, pick_shorter
 
-    fwd = Directed(
+    fwd = OneWayPlan(
         np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[0.0, 0.0], [1.0, 0.0]]), False, "wall_lap"
     )
     stuck = np.array([[5.0, 0.0], [4.9, 0.0]])  # backward: from the goal, stuck at once
-    kept, which = pick_shorter(fwd, Directed(stuck, stuck, False, "wall_lap"))
+    kept, which = pick_shorter(fwd, OneWayPlan(stuck, stuck, False, "wall_lap"))
     assert which == "forward" and not kept.success
     np.testing.assert_array_equal(kept.path[0], [0.0, 0.0])
 

@@ -1,7 +1,9 @@
 """The reproduction of the paper's evaluation (Figs. 13-17, 22-26) and the OMPL peers.
 
-One fast reproduction runs once for the module; the checks read what it wrote.
-Determinism is checked on a tiny run, once in-process and once with two workers.
+One fast reproduction runs once for the module, over an old results folder; the
+checks read what it wrote. Determinism is checked on a tiny run, once in-process
+and once with two workers; the tiny run also serves the checks of ``--scenarios``
+and of an interrupted run.
 """
 
 from __future__ import annotations
@@ -9,17 +11,21 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from apf_mujoco.bench import peers
+from apf_mujoco import scenarios
+from apf_mujoco.bench import peers, report
+from apf_mujoco.bench import reproduce as reproduce_module
 from apf_mujoco.bench.reproduce import (
     FIGURES,
     PAPER,
     PEER_LABELS,
+    RunConfig,
     machine_description,
     main,
     reproduce,
@@ -27,18 +33,55 @@ from apf_mujoco.bench.reproduce import (
     summary_table,
     without_timing,
 )
-from apf_mujoco.planning.scenario import Box
+from apf_mujoco.planning.scenario import Box, load_scenario
 from apf_mujoco.planning.world import WorldView
 
 PNG = b"\x89PNG\r\n\x1a\n"
 TOL = 1e-6
+STALE = "fig99_stale.png"  # a file an older run left in the results folder
+
+
+def _old_results(out: Path) -> dict[str, bytes]:
+    """Make ``out`` an old results folder; its files by name."""
+    out.mkdir()
+    files = {"results.json": b'{"stale": true}\n', "results.md": b"# old\n", STALE: PNG}
+    for name, content in files.items():
+        (out / name).write_bytes(content)
+    return files
+
+
+def _contents(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in folder.iterdir()}
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
-    out = tmp_path_factory.mktemp("reproduce")
+    out = tmp_path_factory.mktemp("reproduce") / "results"
+    _old_results(out)
     reproduce(out, fast=True, workers=2, progress=False)
     return out, json.loads((out / "results.json").read_text())
+
+
+def _tiny(seed: int = 3) -> RunConfig:
+    """A run of seconds: one static case, one moving target, two parameter values."""
+    return dataclasses.replace(
+        run_config(fast=True, seed=seed),
+        static_cases=("c3",),
+        moving_cases=("d2",),
+        repeats=1,
+        cold_repeats=1,
+        rrtconnect_runs=2,
+        rrtstar_budget_s=0.005,
+        equal_time_runs=1,
+        param_cases=("c3",),
+        param_values=(("k", (0.3, 0.6)),),
+    )
 
 
 def _finite(x: Any) -> bool:
@@ -62,6 +105,26 @@ def test_every_table_and_figure_is_written(run: tuple[Path, dict[str, Any]]) -> 
     for name in FIGURES:
         assert f"({name})" in md  # every figure is linked from the tables
     assert "32.12" in md and "20.06" in md  # the paper's means stand beside ours
+
+
+def test_an_old_results_folder_is_replaced_whole(run: tuple[Path, dict[str, Any]]) -> None:
+    out, data = run
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["results.md", "results.json", *FIGURES]
+    )  # the stale figure is gone
+    assert "stale" not in data
+    assert [p.name for p in out.parent.iterdir()] == ["results"]  # no temporary folder left
+    assert out.stat().st_mode & 0o777 == 0o777 & ~_umask()  # not mkdtemp's 0700
+
+
+def test_the_packaged_scenarios_are_the_default(run: tuple[Path, dict[str, Any]]) -> None:
+    _, data = run
+    assert data["static"]["file"] == "paper_like.yaml"
+    assert data["moving"]["file"] == "dynamic.yaml"
+    cfg = run_config(fast=True)
+    assert cfg.scenario_dir is None
+    assert cfg.static_file == scenarios.path("paper_like")
+    assert cfg.moving_file == scenarios.path("dynamic")
 
 
 def test_header_names_the_run(run: tuple[Path, dict[str, Any]]) -> None:
@@ -171,18 +234,7 @@ def test_parameter_study_and_bidirectional(run: tuple[Path, dict[str, Any]]) -> 
 
 
 def test_same_seed_same_numbers_whatever_the_workers(tmp_path: Path) -> None:
-    tiny = dataclasses.replace(
-        run_config(fast=True, seed=3),
-        static_cases=("c3",),
-        moving_cases=("d2",),
-        repeats=1,
-        cold_repeats=1,
-        rrtconnect_runs=2,
-        rrtstar_budget_s=0.005,
-        equal_time_runs=1,
-        param_cases=("c3",),
-        param_values=(("k", (0.3, 0.6)),),
-    )
+    tiny = _tiny()
     a = reproduce(tmp_path / "a", workers=1, progress=False, config=tiny)
     b = reproduce(tmp_path / "b", workers=2, progress=False, config=tiny)
     ja = json.loads((tmp_path / "a" / "results.json").read_text())
@@ -206,6 +258,118 @@ def test_main_rejects_bad_arguments(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert main(["--out", str(blocker), "--fast"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "not a directory" in err
+
+
+def test_help_shows_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
+    from apf_mujoco.bench import random_worlds
+
+    assert main(["--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())  # unwrapped
+    assert "worker processes (default: 2)" in text
+    assert "random seed (default: 0)" in text
+    assert "(default: False)" in text  # --fast, --no-progress
+    assert "(default: the scenarios packaged with apf_mujoco)" in text
+    assert "(default: None)" not in text  # --out is required, --scenarios says what None means
+    assert random_worlds.main(["--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for default in ("5-40", "20 20", "yes", "known", "200", "1", "0"):
+        assert f"(default: {default})" in text, default
+
+
+def test_a_folder_that_is_not_results_is_never_replaced(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main(["--out", str(tmp_path), "--fast"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no results.json" in err
+    assert _contents(tmp_path) == {"notes.txt": b"mine"}
+
+
+# ---------------------------------------------------------------------- --scenarios
+
+
+def test_scenarios_are_read_from_the_folder_given(tmp_path: Path) -> None:
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    for name, new_name in (("paper_like", "static-copy"), ("dynamic", "moving-copy")):
+        line = f"name: {load_scenario(name).name}\n"
+        text = scenarios.path(name).read_text(encoding="utf-8")
+        assert text.count(line) == 1
+        text = text.replace(line, f"name: {new_name}\n")
+        (folder / f"{name}.yaml").write_text(text, encoding="utf-8")
+    data = reproduce(
+        tmp_path / "out", workers=1, progress=False, config=_tiny(), scenario_dir=folder
+    )
+    assert data["static"]["scenario"] == "static-copy"
+    assert data["moving"]["scenario"] == "moving-copy"
+    md = (tmp_path / "out" / "results.md").read_text()
+    assert summary_table(data).startswith("static-copy: means over 1 static cases")
+    assert "`paper_like.yaml`, 1 cases" in md
+
+
+def test_bad_scenarios_folder_is_one_error_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    assert main(["--out", str(out), "--scenarios", str(tmp_path / "missing")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--scenarios" in err and "not a folder" in err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["--out", str(out), "--fast", "--scenarios", str(empty)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "paper_like.yaml" in err and "not found" in err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
+
+
+# ------------------------------------------------------------------------ interrupts
+
+
+def _interrupt(*args: object, **kwargs: object) -> None:
+    raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize(
+    ("module", "where"),
+    [(reproduce_module, "_job_static"), (report, "markdown")],  # while running; while writing
+)
+def test_an_interrupted_run_leaves_the_old_results(
+    module: Any, where: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "results"
+    before = _old_results(out)
+    drawn_in: list[Path] = []
+    figures = report.figures
+
+    def spy(folder: Path, *args: Any) -> list[str]:
+        drawn_in.append(folder)
+        return figures(folder, *args)
+
+    monkeypatch.setattr(report, "figures", spy)
+    monkeypatch.setattr(module, where, _interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(out, workers=1, progress=False, config=_tiny())
+    assert _contents(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["results"]  # the temporary folder is gone
+    if where == "markdown":  # the figures had been drawn, into a folder beside ``out``
+        assert len(drawn_in) == 1 and drawn_in[0].parent == out.parent and drawn_in[0] != out
+
+
+def test_main_interrupted_is_one_line_and_exit_130(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "results"
+    before = _old_results(out)
+    monkeypatch.setattr(reproduce_module, "_job_optimum", _interrupt)
+    assert main(["--out", str(out), "--fast", "--workers", "1", "--no-progress"]) == 130
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.count("\n") == 1 and "interrupted" in captured.err
+    assert "Traceback" not in captured.err
+    assert _contents(out) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["results"]
 
 
 # ----------------------------------------------------------------------------- peers

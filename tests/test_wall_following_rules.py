@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from apf_mujoco.planning.perception import scan_obstacles, simulate_scan, visible_sides
-from apf_mujoco.planning.scenario import Box
+from apf_mujoco.planning.scenario import Box, Tuning
 from apf_mujoco.planning.wall_following import choose_side_sensed, follow_wall_sensed
 from apf_mujoco.planning.world import WorldView
 
@@ -40,7 +40,14 @@ def _choose(shapes, tendency=(1.0, 0.0), seed=0):
 
 def _first_move(world, direction):
     wf = follow_wall_sensed(
-        world, Q, GOAL, direction=direction, step=0.1, offset=0.2, leave_distance=0.0, max_steps=20
+        world,
+        Q,
+        GOAL,
+        direction=direction,
+        step=0.1,
+        offset=0.2,
+        leave_below=0.0,
+        tuning=Tuning(contour_max_steps=20),
     )
     assert len(wf.points) >= 10
     return wf.points[9] - Q
@@ -115,9 +122,10 @@ def test_replanner_keeps_its_side_at_a_repeated_stop():
     rp.rng = Alternating()
     scan, world = _sensed([_wall(-30.0, 30.0)])
     head_on = np.array([[4.5, 5.0], [5.0, 5.0]])  # tendency straight at the wall: rule (d)
-    first = rp._enter_wall(world, Q, GOAL, head_on, scan)
-    again = rp._enter_wall(world, Q + np.array([0.0, 0.2]), GOAL, head_on, scan)
-    elsewhere = rp._enter_wall(world, Q + np.array([0.0, 0.8]), GOAL, head_on, scan)
+    d = float(np.hypot(*(GOAL - Q)))
+    first = rp._enter_wall(world, Q, GOAL, d, head_on, scan)
+    again = rp._enter_wall(world, Q + np.array([0.0, 0.2]), GOAL, d, head_on, scan)
+    elsewhere = rp._enter_wall(world, Q + np.array([0.0, 0.8]), GOAL, d, head_on, scan)
     assert first.rule == "d"
     assert again.direction == first.direction  # kept, although the draw said otherwise
     assert elsewhere.rule == "d"

@@ -27,8 +27,10 @@ OMPL's random number generator is seeded before every plan
 seed; ``RRTstar`` stops on a clock, so how far it gets depends on the machine.
 OMPL's console messages are silenced while a plan runs.
 
-The bindings are the ``ompl`` wheel (``pip install ompl``); without them
-:func:`plan_ompl` raises :class:`OMPLUnavailableError` (an ``ImportError``).
+The bindings are the ``ompl`` wheel, in the ``bench`` extra
+(``pip install 'apf-mujoco[bench]'``); without them :func:`plan_ompl` raises
+:class:`OMPLUnavailableError` (a :class:`~apf_mujoco.extras.MissingExtraError`,
+so an ``ImportError``). Importing this module never needs them.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from apf_mujoco.extras import MissingExtraError, require
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.world import WorldView
 
@@ -58,8 +61,8 @@ PEER_PLANNERS: tuple[str, ...] = ("RRTConnect", "RRTstar")
 DEFAULT_TIME_LIMIT: dict[str, float] = {"RRTConnect": 5.0, "RRTstar": 0.1}
 
 
-class OMPLUnavailableError(ImportError):
-    """The OMPL Python bindings are not installed."""
+class OMPLUnavailableError(MissingExtraError):
+    """The OMPL Python bindings (the ``bench`` extra) are not installed."""
 
 
 @dataclass(frozen=True)
@@ -82,13 +85,15 @@ class PeerResult:
 
 
 def _import_ompl() -> tuple[ModuleType, ModuleType, ModuleType]:
+    what = "the OMPL peer planners"
+    try:
+        require("ompl", "bench", what)
+    except MissingExtraError:
+        raise OMPLUnavailableError("ompl", "bench", what) from None
     try:
         from ompl import base, geometric, util
-    except ImportError as err:
-        raise OMPLUnavailableError(
-            f"the OMPL peers need the OMPL Python bindings ({err}); install them with: "
-            "pip install ompl"
-        ) from err
+    except ImportError as err:  # installed, but broken
+        raise OMPLUnavailableError("ompl", "bench", what) from err
     return base, geometric, util
 
 

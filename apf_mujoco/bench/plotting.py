@@ -10,9 +10,13 @@
 
 Everything is headless: figures are :class:`matplotlib.figure.Figure` objects
 rendered by the Agg backend, never pyplot windows, so no display is needed and
-no global figure state is touched. Matplotlib is imported lazily, inside the
-functions, so importing this module is cheap. Every ``plot_*`` function writes a
-PNG atomically (a temporary file in the target directory, then
+no global figure state is touched. Matplotlib (the ``plot`` extra) is imported
+lazily, inside the functions, through :func:`apf_mujoco.extras.require`, so
+importing this module is cheap and a missing matplotlib is one clear error
+naming the extra. Every ``plot_*`` function writes the format its path's
+extension names (:data:`apf_mujoco.output.PLOT_FORMATS`: ``.png``, ``.jpg``/``.jpeg``,
+``.pdf``, ``.svg``; anything else is a :class:`~apf_mujoco.output.OutputError`
+before any drawing) atomically (a temporary file in the target directory, then
 :func:`os.replace`), creates missing parent directories and returns the path.
 
 Run ``python -m apf_mujoco.bench.plotting SCENARIO OUT.png`` to plan every known case
@@ -31,7 +35,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from apf_mujoco.output import atomic_path
+from apf_mujoco.extras import require
+from apf_mujoco.output import PLOT_FORMATS, atomic_path, output_format
 from apf_mujoco.planning.scenario import Box, Case, Cylinder, Scenario
 
 if TYPE_CHECKING:
@@ -72,17 +77,47 @@ MOVING_FACE, MOVING_EDGE = "0.85", "0.45"
 # ------------------------------------------------------------------------ helpers
 
 
+def _matplotlib(what: str = "plotting") -> None:
+    """Import matplotlib or raise :class:`~apf_mujoco.extras.MissingExtraError` (extra ``plot``)."""
+    require("matplotlib", "plot", what)
+
+
+def _start(path: str | os.PathLike[str] | None) -> None:
+    """Checks before drawing: matplotlib is there, ``path`` names a format we write."""
+    _matplotlib()
+    if path is not None:
+        output_format(path, PLOT_FORMATS, "plot")
+
+
 def _new_figure(width: float, height: float) -> Figure:
     """A pyplot-free figure (rendered by Agg on save; no display needed)."""
+    _matplotlib()
     from matplotlib.figure import Figure
 
     return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
 
 
+#: Per format: extra ``savefig`` arguments (no timestamps, so reruns give equal files).
+_SAVE_KW: dict[str, dict[str, Any]] = {
+    "png": {},
+    "jpeg": {"pil_kwargs": {"quality": 92}},
+    "pdf": {"metadata": {"CreationDate": None}},
+    "svg": {"metadata": {"Date": None}},
+}
+
+
 def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
-    """Write ``fig`` as PNG to ``path`` atomically; create parent directories."""
-    with atomic_path(path, "plot") as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, facecolor="white")
+    """Write ``fig`` to ``path`` in the format of its extension, atomically.
+
+    Creates parent directories; :class:`~apf_mujoco.output.OutputError` for an
+    extension not in :data:`~apf_mujoco.output.PLOT_FORMATS`.
+    """
+    import matplotlib
+
+    fmt = output_format(path, PLOT_FORMATS, "plot")
+    # a fixed salt makes the SVG's element ids, and so the file, the same on every run
+    with matplotlib.rc_context({"svg.hashsalt": "apf-mujoco"}), atomic_path(path, "plot") as tmp:
+        fig.savefig(tmp, format=fmt, dpi=DPI, facecolor="white", **_SAVE_KW[fmt])
     return Path(path)
 
 
@@ -168,6 +203,7 @@ def draw_world(ax: Axes, scenario: Scenario, *, moving_t: float | None = 0.0) ->
     dotted; ``moving_t=None`` leaves them out. The axes get equal aspect, the
     world as limits, metre labels and a light grid below everything.
     """
+    _matplotlib()
     from matplotlib.patches import Rectangle
 
     w, h = scenario.world_size
@@ -245,7 +281,7 @@ def plot_plans(
     optimum: Mapping[str, np.ndarray] | None = None,
     per_case: bool = False,
 ) -> Path:
-    """Draw planned paths on the world (the paper's Fig. 13) and write a PNG.
+    """Draw planned paths on the world (the paper's Fig. 13) and write a figure.
 
     For each ``(case, result)`` the APF point sequence (``result.apf_path``) is
     a thin blue line of dots and the path to drive (``result.path``, the RS
@@ -260,6 +296,7 @@ def plot_plans(
     """
     if not results:
         raise ValueError("plot_plans needs at least one (case, result) pair")
+    _start(path)
     optimum = {k: _points(v, f"optimum[{k!r}]") for k, v in (optimum or {}).items()}
     planner = results[0][1].planner
     if title is None:
@@ -348,6 +385,7 @@ def plot_bar_per_case(
     n = len(labels)
     if n == 0:
         raise ValueError("plot_bar_per_case needs at least one label")
+    _start(path)
     values = _series_arrays(series, n, "labels")
     k = len(values)
     width = 0.8 / k
@@ -396,6 +434,7 @@ def plot_parameter_study(
     x = np.asarray(xs, dtype=np.float64).reshape(-1)
     if len(x) == 0:
         raise ValueError("plot_parameter_study needs at least one x value")
+    _start(path)
     values = _series_arrays(series, len(x), "x values")
     fig = _new_figure(6.4, 4.2)
     ax = fig.add_subplot()
@@ -424,7 +463,7 @@ def plot_episode(
     title: str | None = None,
     moving_t: float | None = 0.0,
 ) -> Path:
-    """Draw one simulated episode on the world and write a PNG.
+    """Draw one simulated episode on the world and write a figure.
 
     ``driven`` (the robot centre over time) is black, with the robot's disc at
     its last position; ``planned`` (the RS path) red with anchors; ``apf`` (the
@@ -432,6 +471,7 @@ def plot_episode(
     positions) orange with a diamond where it ended. Moving obstacles are drawn
     where they are at ``moving_t`` (``None``: left out). Returns the path.
     """
+    _start(path)
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle
 
@@ -473,24 +513,35 @@ def plot_episode(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m apf_mujoco.bench.plotting SCENARIO OUT.png``: plan and draw the known cases."""
+    from apf_mujoco.extras import MissingExtraError
+    from apf_mujoco.output import OutputError, check_distinct, check_writable
     from apf_mujoco.planning.planners import DEFAULT_PLANNER, PLANNERS, plan_case
     from apf_mujoco.planning.scenario import ScenarioError, load_scenario
 
     parser = argparse.ArgumentParser(
         prog="python -m apf_mujoco.bench.plotting",
         description="Plan every known case of a scenario and draw them in one figure.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("scenario", help="scenario file (YAML or JSON)")
-    parser.add_argument("out", help="PNG file to write")
-    parser.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
-    parser.add_argument("--case", action="append", dest="cases", help="only this case (repeat)")
+    parser.add_argument("scenario", help="scenario file (YAML or JSON) or packaged scenario name")
+    parser.add_argument(
+        "out", help=f"figure to write; its extension picks the format ({', '.join(PLOT_FORMATS)})"
+    )
+    parser.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER, help="planner")
+    parser.add_argument(
+        "--case", action="append", dest="cases", help="only this case (repeat; default: all)"
+    )
     parser.add_argument("--per-case", action="store_true", help="one subplot per case")
     parser.add_argument("--shortest", action="store_true", help="also draw the shortest paths")
     args = parser.parse_args(argv)
     try:
+        _start(args.out)
+        check_writable(args.out, "plot")
+        if Path(args.scenario).exists():
+            check_distinct([("plot", args.out)], [("scenario", args.scenario)])
         scn = load_scenario(args.scenario)
         cases = [c for c in scn.select_cases(args.cases) if c.knowledge == "known"]
-    except ScenarioError as err:
+    except (ScenarioError, OutputError, MissingExtraError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     if not cases:

@@ -10,10 +10,9 @@ C-space, as decided by :meth:`WorldView.connected`; an unsolvable case that
 does not occur naturally is made by walling the goal in with a ring of four
 boxes.
 
-:func:`scenario_to_dict` turns a scenario back into plain data (round-trips
-through :func:`scenario_from_dict`), :func:`write_scenario` writes it as YAML
-atomically, :func:`scenarios` is a Hypothesis strategy, and :func:`main` is the
-command line::
+:func:`scenarios` is a Hypothesis strategy, and :func:`main` is the command
+line, which writes the world with
+:func:`~apf_mujoco.bench.scenario_writer.write_scenario`::
 
     python -m apf_mujoco.bench.random_worlds OUT.yaml --seed 3 --obstacles 5-40 --cases 2
 """
@@ -22,28 +21,21 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
-import yaml
 from shapely.geometry import MultiPolygon, Polygon
-from shapely.geometry.base import BaseGeometry
 
-from apf_mujoco.bench.shortest_path import ShortestPath, shortest_path
-from apf_mujoco.output import atomic_path
+from apf_mujoco.bench._cli import Parser, int_at_least, parse_args
+from apf_mujoco.bench.scenario_writer import shape_to_dict, write_scenario
 from apf_mujoco.planning.scenario import (
     KNOWLEDGE_LEVELS,
     Box,
-    Case,
     Cylinder,
-    MovingObstacle,
     Obstacle,
-    PathMotion,
     Scenario,
     scenario_from_dict,
 )
@@ -56,12 +48,10 @@ __all__ = [
     "BOX_SIDE",
     "CYLINDER_RADIUS",
     "GenerationError",
-    "bounded_shortest_path",
+    "build_parser",
     "main",
     "random_scenario",
-    "scenario_to_dict",
     "scenarios",
-    "write_scenario",
 ]
 
 #: Range of box side lengths (m), each side drawn uniformly.
@@ -200,22 +190,8 @@ def random_scenario(
         raise GenerationError(f"seed must be an integer >= 0, got {seed!r}")
     w, h = _check_size(size)
     lo, hi = _count_range(n_obstacles)
-    if isinstance(n_cases, bool) or not isinstance(n_cases, (int, np.integer)) or n_cases < 1:
-        raise GenerationError(f"n_cases must be an integer >= 1, got {n_cases!r}")
-    if solvable not in (True, False, None):
-        raise GenerationError(f"solvable must be true, false or none, got {solvable!r}")
-    if knowledge not in KNOWLEDGE_LEVELS:
-        raise GenerationError(
-            f"knowledge must be one of {', '.join(KNOWLEDGE_LEVELS)}, got {knowledge!r}"
-        )
-    if not (isinstance(max_tries, (int, np.integer)) and max_tries >= 1):
-        raise GenerationError(f"max_tries must be an integer >= 1, got {max_tries!r}")
-    r = float(robot_radius)
-    if not (math.isfinite(r) and 0.0 < r < min(w, h) / 2.0):
-        raise GenerationError(f"robot_radius must be > 0 and fit the world, got {robot_radius!r}")
-    sep = min(w, h) / 4.0 if min_separation is None else float(min_separation)
-    if not (math.isfinite(sep) and sep >= 0.0):
-        raise GenerationError(f"min_separation must be finite and >= 0, got {min_separation!r}")
+    _check_choices(n_cases, solvable, knowledge, max_tries)
+    r, sep = _check_lengths(robot_radius, min_separation, (w, h))
 
     rng = np.random.default_rng(int(seed))
     for _ in range(int(max_tries)):
@@ -224,23 +200,7 @@ def random_scenario(
         found = _place_cases(rng, obstacles, (w, h), r, int(n_cases), solvable, sep)
         if found is None:
             continue
-        obstacles, cases = found
-        data = {
-            "format": 1,
-            "name": f"random-{int(seed)}",
-            "world": {"size": [w, h]},
-            "robot": {"radius": r},
-            "obstacles": [_shape_dict(o) for o in obstacles],
-            "cases": [
-                {
-                    "name": f"c{i + 1}",
-                    "start": [float(s[0]), float(s[1])],
-                    "goal": [float(g[0]), float(g[1])],
-                    "knowledge": knowledge,
-                }
-                for i, (s, g) in enumerate(cases)
-            ],
-        }
+        data = _scenario_data(int(seed), (w, h), r, *found, knowledge)
         return scenario_from_dict(data, source=f"<random seed {int(seed)}>")
     what = {True: "solvable", False: "unsolvable", None: "valid"}[solvable]
     raise GenerationError(
@@ -258,6 +218,59 @@ def _check_size(size: Sequence[float]) -> tuple[float, float]:
     if not (math.isfinite(w) and math.isfinite(h) and w > 0.0 and h > 0.0):
         raise GenerationError(f"size must be finite and > 0, got {size!r}")
     return w, h
+
+
+def _check_choices(n_cases: int, solvable: bool | None, knowledge: str, max_tries: int) -> None:
+    if isinstance(n_cases, bool) or not isinstance(n_cases, (int, np.integer)) or n_cases < 1:
+        raise GenerationError(f"n_cases must be an integer >= 1, got {n_cases!r}")
+    if solvable not in (True, False, None):
+        raise GenerationError(f"solvable must be true, false or none, got {solvable!r}")
+    if knowledge not in KNOWLEDGE_LEVELS:
+        raise GenerationError(
+            f"knowledge must be one of {', '.join(KNOWLEDGE_LEVELS)}, got {knowledge!r}"
+        )
+    if not (isinstance(max_tries, (int, np.integer)) and max_tries >= 1):
+        raise GenerationError(f"max_tries must be an integer >= 1, got {max_tries!r}")
+
+
+def _check_lengths(
+    robot_radius: float, min_separation: float | None, size: tuple[float, float]
+) -> tuple[float, float]:
+    """The robot radius and the start-goal separation (default a quarter of the smaller side)."""
+    r = float(robot_radius)
+    if not (math.isfinite(r) and 0.0 < r < min(size) / 2.0):
+        raise GenerationError(f"robot_radius must be > 0 and fit the world, got {robot_radius!r}")
+    sep = min(size) / 4.0 if min_separation is None else float(min_separation)
+    if not (math.isfinite(sep) and sep >= 0.0):
+        raise GenerationError(f"min_separation must be finite and >= 0, got {min_separation!r}")
+    return r, sep
+
+
+def _scenario_data(
+    seed: int,
+    size: tuple[float, float],
+    r: float,
+    obstacles: Sequence[Obstacle],
+    cases: Sequence[tuple[np.ndarray, np.ndarray]],
+    knowledge: str,
+) -> dict[str, Any]:
+    """The v1 file data of a generated world (defaults for everything not drawn)."""
+    return {
+        "format": 1,
+        "name": f"random-{seed}",
+        "world": {"size": [size[0], size[1]]},
+        "robot": {"radius": r},
+        "obstacles": [shape_to_dict(o) for o in obstacles],
+        "cases": [
+            {
+                "name": f"c{i + 1}",
+                "start": [float(s[0]), float(s[1])],
+                "goal": [float(g[0]), float(g[1])],
+                "knowledge": knowledge,
+            }
+            for i, (s, g) in enumerate(cases)
+        ],
+    }
 
 
 def _place_cases(
@@ -324,213 +337,6 @@ def _place_cases(
     return obstacles, cases
 
 
-# ------------------------------------------------------------ fast shortest paths
-
-#: Bounds tried by :func:`bounded_shortest_path`, as multiples of the straight distance.
-_ELLIPSE_FACTORS = (1.02, 1.05, 1.1, 1.2, 1.35, 1.5, 1.75, 2.0, 2.5, 3.0)
-
-
-def _ellipse_polygon(a: np.ndarray, b: np.ndarray, bound: float, n: int = 64) -> Polygon:
-    """A polygon containing every point p with |a-p| + |p-b| <= bound (focal ellipse)."""
-    c = float(np.hypot(*(b - a))) / 2.0
-    semi_major = bound / 2.0
-    semi_minor = math.sqrt(max(semi_major**2 - c**2, 0.0)) + 1e-9
-    u = (b - a) / (2.0 * c) if c > 0.0 else np.array([1.0, 0.0])
-    v = np.array([-u[1], u[0]])
-    th = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
-    k = 1.0 / math.cos(math.pi / n)  # circumscribed, not inscribed
-    pts = (
-        (a + b) / 2.0
-        + (k * semi_major * np.cos(th))[:, None] * u
-        + (k * semi_minor * np.sin(th))[:, None] * v
-    )
-    return Polygon(pts)
-
-
-class _ClippedWorld:
-    """Duck-typed stand-in for :class:`WorldView` in :func:`shortest_path`: the
-    world's free space intersected with a region (only polygons kept)."""
-
-    def __init__(self, world: WorldView, region: BaseGeometry) -> None:
-        self._world = world
-        self._region = region
-
-    def free_space(self, offset: float = 0.0) -> MultiPolygon:
-        clipped = self._world.free_space(offset).intersection(self._region)
-        parts = [g for g in shapely.get_parts(clipped) if isinstance(g, Polygon) and not g.is_empty]
-        return MultiPolygon(parts)
-
-
-def _clipped_shortest_path(
-    world: WorldView, s: np.ndarray, g: np.ndarray, bound: float
-) -> ShortestPath:
-    clipped: Any = _ClippedWorld(world, _ellipse_polygon(s, g, bound))
-    return shortest_path(clipped, s, g)
-
-
-def bounded_shortest_path(
-    world: WorldView,
-    start: Sequence[float],
-    goal: Sequence[float],
-    upper: float | None = None,
-) -> ShortestPath:
-    """:func:`~apf_mujoco.bench.shortest_path.shortest_path` (clearance 0), the same
-    result, computed much faster in cluttered worlds.
-
-    Building the visibility graph of the whole free space costs seconds with
-    hundreds of obstacle vertices. But every point p of a path of length <= U
-    from ``start`` to ``goal`` has |start-p| + |p-goal| <= U, so such a path
-    lies inside that focal ellipse; the shortest path in free space clipped to
-    a polygon containing the ellipse is therefore the true shortest path as soon
-    as it is no longer than U. Bounds U grow from just above the straight-line
-    distance (:data:`_ELLIPSE_FACTORS`) until a path is found; its length (or
-    ``upper``, the length of any known collision-free path, or the size of the
-    whole world) bounds the last ellipse.
-    """
-    s = np.asarray(start, dtype=np.float64)
-    g = np.asarray(goal, dtype=np.float64)
-    if not world.connected(s, g):
-        return shortest_path(world, s, g)  # quick: no visibility graph needed
-    straight = float(np.hypot(*(g - s)))
-    w, h = world.size
-    corners = np.array([(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)])
-    # the ellipse with this bound holds the whole world: clipping changes nothing
-    whole = float(np.max(np.hypot(*(corners - s).T) + np.hypot(*(corners - g).T)))
-    cap = whole if upper is None else min(whole, float(upper) * (1.0 + 1e-9) + 1e-9)
-    for factor in _ELLIPSE_FACTORS:
-        bound = straight * factor + 1e-6
-        if bound >= cap:
-            break
-        res = _clipped_shortest_path(world, s, g, bound)
-        if res.reachable:
-            if res.length <= bound:
-                return res
-            # a path of this length exists, so the optimum lies in its ellipse
-            cap = min(cap, res.length * (1.0 + 1e-9) + 1e-9)
-            break
-    if cap >= whole:
-        return shortest_path(world, s, g)
-    res = _clipped_shortest_path(world, s, g, cap)
-    return res if res.reachable else shortest_path(world, s, g)
-
-
-# ------------------------------------------------------------------ serialisation
-
-
-def _shape_dict(shape: Obstacle) -> dict[str, Any]:
-    if isinstance(shape, Box):
-        return {
-            "type": "box",
-            "center": [float(shape.center[0]), float(shape.center[1])],
-            "size": [float(shape.size[0]), float(shape.size[1])],
-            "yaw": float(shape.yaw),
-        }
-    return {
-        "type": "cylinder",
-        "center": [float(shape.center[0]), float(shape.center[1])],
-        "radius": float(shape.radius),
-    }
-
-
-def _points(path: Sequence[Sequence[float]]) -> list[list[float]]:
-    return [[float(p[0]), float(p[1])] for p in path]
-
-
-def _motion_dict(motion: PathMotion) -> dict[str, Any]:
-    return {"path": _points(motion.path), "speed": float(motion.speed), "loop": bool(motion.loop)}
-
-
-def _moving_dict(m: MovingObstacle) -> dict[str, Any]:
-    d = _shape_dict(m.shape)
-    del d["center"]  # a moving obstacle starts at its path's first point
-    d.update(_motion_dict(m.motion))
-    return d
-
-
-def _case_dict(case: Case) -> dict[str, Any]:
-    d: dict[str, Any] = {
-        "name": case.name,
-        "start": [float(case.start[0]), float(case.start[1])],
-        "goal": [float(case.goal[0]), float(case.goal[1])],
-        "knowledge": case.knowledge,
-    }
-    if case.target_motion is not None:
-        d["target_motion"] = _motion_dict(case.target_motion)
-    d["time_limit"] = float(case.time_limit)
-    return d
-
-
-def scenario_to_dict(scn: Scenario) -> dict[str, Any]:
-    """Plain data (dicts, lists, floats) for ``scn`` in the v1 file format.
-
-    Every field is written out, so ``scenario_from_dict(scenario_to_dict(s))``
-    equals ``s`` (apart from ``source``).
-    """
-    p = scn.params
-    data: dict[str, Any] = {
-        "format": 1,
-        "name": scn.name,
-        "world": {"size": [float(scn.world_size[0]), float(scn.world_size[1])]},
-        "robot": {"radius": float(scn.robot.radius), "max_speed": float(scn.robot.max_speed)},
-        "params": {
-            "k": float(p.k),
-            "d": float(p.d),
-            "eta": float(p.eta),
-            "rho0": float(p.rho0),
-            "d_ob": float(p.d_ob),
-            "d_gr": float(p.d_gr),
-            "D0": float(p.D0),
-            "step": float(p.step),
-        },
-        "sensing": {"range": float(scn.sensing.range), "rays": int(scn.sensing.rays)},
-        "obstacles": [_shape_dict(o) for o in scn.obstacles],
-    }
-    if scn.moving_obstacles:
-        data["moving_obstacles"] = [_moving_dict(m) for m in scn.moving_obstacles]
-    data["cases"] = [_case_dict(c) for c in scn.cases]
-    return data
-
-
-class _Dumper(yaml.SafeDumper):
-    """Block style for mappings, flow style (``[x, y]``) for lists of numbers."""
-
-
-def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.SequenceNode:
-    flow = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in data)
-    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
-
-
-def _represent_dict(dumper: yaml.SafeDumper, data: dict[str, Any]) -> yaml.MappingNode:
-    flow = all(not isinstance(v, (dict, list)) or _flat(v) for v in data.values()) and (
-        "type" in data
-    )
-    return dumper.represent_mapping("tag:yaml.org,2002:map", data.items(), flow_style=flow)
-
-
-def _flat(v: object) -> bool:
-    return isinstance(v, list) and all(isinstance(x, (int, float)) for x in v)
-
-
-_Dumper.add_representer(list, _represent_list)
-_Dumper.add_representer(dict, _represent_dict)
-
-
-def scenario_yaml(scn: Scenario, header: str | None = None) -> str:
-    """The YAML text of ``scn`` (floats written with full precision)."""
-    text = yaml.dump(scenario_to_dict(scn), Dumper=_Dumper, sort_keys=False, width=200)
-    if header:
-        text = "".join(f"# {line}\n" for line in header.splitlines()) + text
-    return text
-
-
-def write_scenario(scn: Scenario, path: str | os.PathLike[str], header: str | None = None) -> Path:
-    """Write ``scn`` as a YAML scenario file, atomically (see :func:`atomic_path`)."""
-    text = scenario_yaml(scn, header)
-    with atomic_path(path, "scenario") as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return Path(path)
-
-
 # --------------------------------------------------------------------- hypothesis
 
 
@@ -546,15 +352,6 @@ def scenarios(**kw: Any) -> SearchStrategy[Scenario]:
 
 
 # ---------------------------------------------------------------------------- CLI
-
-
-class _UsageError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # type: ignore[override]
-        raise _UsageError(message)
 
 
 def _obstacle_count(text: str) -> int | tuple[int, int]:
@@ -576,26 +373,6 @@ def _obstacle_count(text: str) -> int | tuple[int, int]:
         ) from None
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return v
-
-
-def _nonneg_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return v
-
-
 def _positive_float(text: str) -> float:
     try:
         v = float(text)
@@ -608,38 +385,41 @@ def _positive_float(text: str) -> float:
 
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of :func:`main` (errors raise instead of exiting)."""
-    ap = _Parser(
+    ap = Parser(
         prog=prog or "python -m apf_mujoco.bench.random_worlds",
         description="Write a seeded random scenario file (boxes, cylinders, random cases).",
     )
     ap.add_argument("out", metavar="OUT.yaml", help="scenario file to write")
-    ap.add_argument("--seed", type=_nonneg_int, default=0, help="random seed (default 0)")
+    ap.add_argument("--seed", type=int_at_least(0), default=0, help="random seed")
     ap.add_argument(
         "--obstacles",
         type=_obstacle_count,
-        default=(5, 40),
+        default="5-40",  # a string default goes through ``type`` too: (5, 40)
         metavar="K|LO-HI",
-        help="number of obstacles, or an inclusive range to draw it from (default 5-40)",
+        help="number of obstacles, or an inclusive range to draw it from",
     )
-    ap.add_argument("--cases", type=_positive_int, default=1, help="number of cases (default 1)")
+    ap.add_argument("--cases", type=int_at_least(1), default=1, help="number of cases")
     ap.add_argument(
         "--size",
         type=_positive_float,
         nargs=2,
         default=(20.0, 20.0),
         metavar=("W", "H"),
-        help="world width and height in m (default 20 20)",
+        help="world width and height in m",
     )
     ap.add_argument(
         "--solvable",
         choices=("yes", "no", "any"),
         default="yes",
-        help="goals connected to their starts (yes, default), cut off (no), or either (any)",
+        help="goals connected to their starts (yes), cut off (no), or either (any)",
     )
-    ap.add_argument("--knowledge", choices=KNOWLEDGE_LEVELS, default="known")
     ap.add_argument(
-        "--max-tries", type=_positive_int, default=200, help="worlds to draw at most (default 200)"
+        "--knowledge",
+        choices=KNOWLEDGE_LEVELS,
+        default="known",
+        help="what the robot knows of the map in each case (SCENARIO.md)",
     )
+    ap.add_argument("--max-tries", type=int_at_least(1), default=200, help="worlds to draw at most")
     return ap
 
 
@@ -647,13 +427,9 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     """Command line: write one random scenario; 0 on success, 2 on bad arguments."""
     ap = build_parser(prog)
     name = ap.prog
-    try:
-        args = ap.parse_args(None if argv is None else list(argv))
-    except _UsageError as err:
-        print(f"{name}: error: {err}", file=sys.stderr)
-        return 2
-    except SystemExit as exit_:  # --help
-        return exit_.code if isinstance(exit_.code, int) else 0
+    args = parse_args(ap, argv, prefix=f"{name}: error")
+    if isinstance(args, int):
+        return args
     solvable = {"yes": True, "no": False, "any": None}[args.solvable]
     try:
         scn = random_scenario(

@@ -2,7 +2,8 @@
 
 Li, Tamura, Yamashita, Asama (2013), *Int. J. Mechatronics and Automation*
 3(3), evaluate the improved APF with regression search (RS) in five
-experiments; :func:`reproduce` redoes each on our worlds (``../shared/scenarios``)
+experiments; :func:`reproduce` redoes each on our worlds (``paper_like`` and
+``dynamic``, packaged in :mod:`apf_mujoco.scenarios`, or read from another folder)
 and writes ``results.md`` (Markdown tables), ``results.json`` (the same numbers)
 and one PNG per figure into an output folder:
 
@@ -29,6 +30,10 @@ bidirectional (25-26)  bidirectional vs one-way RS: length and plan-time
                        ``fig26_bidirectional_time.png``
 =====================  =====================================================
 
+This module runs the experiments and assembles their numbers;
+:mod:`apf_mujoco.bench.report` turns them into ``results.md`` and the figures,
+and :mod:`apf_mujoco.bench.paper` holds what the paper reports and compares.
+
 The work is cut into jobs (one per static case, per moving case and planner,
 per parameter value, plus the shortest paths) run by a
 :class:`~concurrent.futures.ProcessPoolExecutor` (``workers=1``: in this
@@ -43,23 +48,33 @@ Timing: each job measures its plan times itself, one plan after the other; with
 they compete for caches and memory bandwidth (and for the cores, if there are
 fewer). ``workers=1`` gives the quietest times.
 
-Run ``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]``.
-``--fast`` is a smoke run (cases c1-c3, one moving target, three values per
-parameter, three repeats, a short RRT* budget) that takes well under a minute.
+The output folder is replaced whole, never mixed: the results are written into
+a temporary folder beside it, which is renamed into place once complete; an
+interrupted or failed run leaves the old folder as it was.
+
+Run ``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]
+[--scenarios DIR]``. ``--fast`` is a smoke run (cases c1-c3, one moving target,
+three values per parameter, three repeats, a short RRT* budget) that takes well
+under a minute.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import dataclasses
 import math
 import multiprocessing
 import os
 import platform
+import shutil
+import signal
 import statistics
 import sys
+import tempfile
 import time
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from datetime import datetime
@@ -70,53 +85,42 @@ from typing import Any
 
 import numpy as np
 
-from apf_mujoco import __version__
-from apf_mujoco.output import OutputError, atomic_path, check_writable, write_json
-from apf_mujoco.planning.scenario import Scenario, load_scenario
+from apf_mujoco import __version__, scenarios
+from apf_mujoco.bench import report
+from apf_mujoco.bench._cli import Parser, int_at_least, parse_args
+from apf_mujoco.bench.paper import (
+    FIGURES,
+    MOVING_PLANNERS,
+    OURS,
+    PAPER,
+    PAPER_CITATION,
+    PARAM_PLANNERS,
+    PEER_LABELS,
+)
+from apf_mujoco.bench.report import summary_table
+from apf_mujoco.output import OutputError, check_writable, write_json
+from apf_mujoco.planning.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = [
     "FIGURES",
+    "MOVING_SCENARIO",
     "PAPER",
-    "SCENARIO_DIR",
+    "STATIC_SCENARIO",
     "RunConfig",
+    "build_parser",
     "machine_description",
     "main",
     "reproduce",
     "run_config",
+    "scenario_file",
     "summary_table",
     "without_timing",
 ]
 
-#: The shared scenario files, beside the repository (``/work/shared/scenarios``).
-SCENARIO_DIR = Path(__file__).resolve().parents[3] / "shared" / "scenarios"
-PAPER_CITATION = (
-    "G. Li, Y. Tamura, A. Yamashita, H. Asama, Effective improved artificial potential "
-    "field-based regression search method for autonomous mobile robot path planning, "
-    "Int. J. Mechatronics and Automation 3(3), 2013"
-)
-#: The paper's means over its ten static cases (Figs. 14-15; C++ on its machine).
-PAPER: dict[str, dict[str, float]] = {
-    "improved-apf": {"length_m": 32.12, "plan_time_ms": 2.1},
-    "improved-apf-rs": {"length_m": 20.06, "plan_time_ms": 3.6},
-}
-OURS: tuple[str, ...] = ("apf", "improved-apf", "improved-apf-rs", "bidirectional-apf-rs")
-PEER_LABELS: dict[str, str] = {"RRTConnect": "RRTConnect+simplify", "RRTstar": "RRT*+simplify"}
-MOVING_PLANNERS: tuple[str, ...] = ("improved-apf", "improved-apf-rs")
-PARAM_PLANNERS: tuple[str, ...] = ("improved-apf", "improved-apf-rs")
-PARAM_FIGURES: dict[str, str] = {
-    "k": "fig22_k.png",
-    "eta": "fig23_eta.png",
-    "rho0": "fig24_rho0.png",
-}
-FIGURES: tuple[str, ...] = (
-    "fig13_paths.png",
-    "fig14_path_length.png",
-    "fig15_plan_time.png",
-    "fig17_time_steps.png",
-    *PARAM_FIGURES.values(),
-    "fig25_bidirectional_length.png",
-    "fig26_bidirectional_time.png",
-)
+#: The scenarios reproduced (static cases; moving targets), by name: the packaged
+#: ones (:mod:`apf_mujoco.scenarios`) unless a folder is given (``--scenarios DIR``).
+STATIC_SCENARIO = "paper_like"
+MOVING_SCENARIO = "dynamic"
 #: RRT* "at equal time" gets our RS plan time, but never less than this (ms).
 MIN_EQUAL_TIME_MS = 1.0
 #: Keys measured on a clock besides ``*_ms``: stripped by :func:`without_timing`.
@@ -133,7 +137,8 @@ class RunConfig:
     """What one reproduction runs; :func:`run_config` gives the full and fast ones.
 
     ``static_cases``/``moving_cases`` of ``None`` mean all (the moving cases:
-    every case of ``dynamic.yaml`` with a ``target_motion``).
+    every case of ``dynamic.yaml`` with a ``target_motion``). ``scenario_dir``
+    of ``None`` means the packaged scenarios (see :func:`scenario_file`).
     """
 
     fast: bool
@@ -148,39 +153,40 @@ class RunConfig:
     equal_time_runs: int  # seeds per case
     param_cases: tuple[str, ...]
     param_values: tuple[tuple[str, tuple[float, ...]], ...]
-    scenario_dir: Path = SCENARIO_DIR
+    scenario_dir: Path | None = None
 
     @property
     def static_file(self) -> Path:
-        return self.scenario_dir / "paper_like.yaml"
+        return scenario_file(STATIC_SCENARIO, self.scenario_dir)
 
     @property
     def moving_file(self) -> Path:
-        return self.scenario_dir / "dynamic.yaml"
+        return scenario_file(MOVING_SCENARIO, self.scenario_dir)
 
 
-def run_config(fast: bool = False, seed: int = 0) -> RunConfig:
-    """The full reproduction, or the fast smoke run (< 60 s on 2 cores)."""
-    if fast:
-        return RunConfig(
-            fast=True,
-            seed=seed,
-            static_cases=("c1", "c2", "c3"),
-            moving_cases=("d2",),
-            repeats=3,
-            cold_repeats=2,
-            rrtconnect_runs=3,
-            rrtstar_runs=1,
-            rrtstar_budget_s=0.02,
-            equal_time_runs=3,
-            param_cases=("c1", "c2", "c3"),
-            param_values=(
-                ("k", (0.1, 0.3, 1.0)),
-                ("eta", (0.5, 2.0, 8.0)),
-                ("rho0", (0.2, 0.5, 1.5)),
-            ),
+def scenario_file(name: str, folder: str | os.PathLike[str] | None = None) -> Path:
+    """``folder/{name}.yaml``, or the scenario packaged as ``name`` when ``folder`` is None.
+
+    Raises :class:`~apf_mujoco.planning.scenario.ScenarioError` when no such
+    scenario is packaged.
+    """
+    if folder is not None:
+        return Path(folder) / f"{name}.yaml"
+    packaged = scenarios.path(name)
+    if packaged is None:
+        known = ", ".join(scenarios.names()) or "none"
+        raise ScenarioError(
+            name, "", f"no such packaged scenario (packaged: {known}); give a folder of scenarios"
         )
-    return RunConfig(
+    return packaged
+
+
+def run_config(
+    fast: bool = False, seed: int = 0, scenario_dir: str | os.PathLike[str] | None = None
+) -> RunConfig:
+    """The full reproduction, or the fast smoke run (< 60 s on 2 cores), on the
+    scenarios of ``scenario_dir`` (default: the packaged ones)."""
+    full = RunConfig(
         fast=False,
         seed=seed,
         static_cases=None,
@@ -196,6 +202,26 @@ def run_config(fast: bool = False, seed: int = 0) -> RunConfig:
             ("k", (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)),
             ("eta", (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)),
             ("rho0", (0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5)),
+        ),
+        scenario_dir=None if scenario_dir is None else Path(scenario_dir),
+    )
+    if not fast:
+        return full
+    return dataclasses.replace(
+        full,
+        fast=True,
+        static_cases=("c1", "c2", "c3"),
+        moving_cases=("d2",),
+        repeats=3,
+        cold_repeats=2,
+        rrtconnect_runs=3,
+        rrtstar_runs=1,
+        rrtstar_budget_s=0.02,
+        equal_time_runs=3,
+        param_values=(
+            ("k", (0.1, 0.3, 1.0)),
+            ("eta", (0.5, 2.0, 8.0)),
+            ("rho0", (0.2, 0.5, 1.5)),
         ),
     )
 
@@ -254,6 +280,12 @@ def _warm_up() -> None:
     world.segment_clearance((1.0, 1.0), (2.0, 2.0))
     if ompl_available():
         plan_ompl(world, (1.0, 3.0), (5.0, 3.0), clearance=0.2, seed=0)
+
+
+def _worker_init() -> None:
+    """A pool worker ignores Ctrl-C (the parent stops the pool), then warms up."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _warm_up()
 
 
 def _plan_record(res: Any) -> dict[str, Any]:
@@ -415,15 +447,29 @@ def _run_jobs(jobs: Sequence[Job], workers: int, progress: bool) -> dict[Any, An
                 bar.update()
             return out
         ctx = multiprocessing.get_context("spawn")  # no forking of a threaded parent
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_warm_up) as ex:
+        ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+        try:
             futures = {ex.submit(fn, *args): key for key, fn, args in jobs}
             for fut in as_completed(futures):
                 out[futures[fut]] = fut.result()
                 bar.set_postfix_str(str(futures[fut]), refresh=False)
                 bar.update()
+        except BaseException:  # a failed job, Ctrl-C: no waiting for the rest
+            _stop(ex)
+            raise
+        ex.shutdown()
         return out
     finally:
         bar.close()
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Cancel the jobs not started and end the workers now, not after their current job."""
+    # The pool's processes are private, but Python < 3.14 has no public way to end them.
+    workers = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in workers:
+        process.terminate()
 
 
 # --------------------------------------------------------------------------- assembly
@@ -460,17 +506,12 @@ def _peer_row(summary: dict[str, Any], best: float) -> dict[str, Any]:
     }
 
 
-def _assemble(
-    cfg: RunConfig, static_names: Sequence[str], moving_names: Sequence[str], res: dict
-) -> dict[str, Any]:
-    scn = _scenario(str(cfg.static_file))
-    dyn = _scenario(str(cfg.moving_file))
-    optimum = res["optimum"]
-    with_peers = all(res[("static", n)]["peers"] is not None for n in static_names)
+def _static_cases(static_names: Sequence[str], res: dict, with_peers: bool) -> list[dict[str, Any]]:
+    """Per static case: the shortest path, ours and (when run) the peers, with ratios."""
     cases = []
     for name in static_names:
         job = res[("static", name)]
-        best = optimum[name]["length_m"]
+        best = res["optimum"][name]["length_m"]
         planners = {
             p: {**row, "ratio": _ratio(row["length_m"], best)} for p, row in job["planners"].items()
         }
@@ -478,68 +519,92 @@ def _assemble(
         if with_peers:
             row["peers"] = {k: _peer_row(v, best) for k, v in job["peers"].items()}
         cases.append(row)
+    return cases
+
+
+def _static_means(cases: Sequence[dict[str, Any]], with_peers: bool) -> dict[str, Any]:
     means: dict[str, Any] = {p: _means([c["planners"][p] for c in cases]) for p in OURS}
     if with_peers:
         for k in PEER_LABELS:
             means[k] = _means([c["peers"][k] for c in cases])
     means["shortest_m"] = _mean([c["shortest_m"] for c in cases])
-    static = {
+    return means
+
+
+def _peer_setup(cfg: RunConfig, scn: Scenario, with_peers: bool) -> dict[str, Any]:
+    """How the OMPL peers were run, or why they were not."""
+    if not with_peers:
+        return {"available": False, "note": "OMPL is not installed: pip install ompl"}
+    return {
+        "available": True,
+        "clearance": scn.params.D0,
+        "RRTConnect_runs": cfg.rrtconnect_runs,
+        "RRTstar_runs": cfg.rrtstar_runs,
+        "RRTstar_budget_ms": cfg.rrtstar_budget_s * 1e3,
+    }
+
+
+def _static_section(cfg: RunConfig, static_names: Sequence[str], res: dict) -> dict[str, Any]:
+    """Figs. 13-15 and the peers: ``results.json["static"]``."""
+    scn = _scenario(str(cfg.static_file))
+    with_peers = all(res[("static", n)]["peers"] is not None for n in static_names)
+    cases = _static_cases(static_names, res, with_peers)
+    return {
         "scenario": scn.name,
         "file": cfg.static_file.name,
         "D0": scn.params.D0,
         "repeats": cfg.repeats,
         "cold_repeats": cfg.cold_repeats,
-        "peers": (
-            {
-                "available": True,
-                "clearance": scn.params.D0,
-                "RRTConnect_runs": cfg.rrtconnect_runs,
-                "RRTstar_runs": cfg.rrtstar_runs,
-                "RRTstar_budget_ms": cfg.rrtstar_budget_s * 1e3,
-            }
-            if with_peers
-            else {"available": False, "note": "OMPL is not installed: pip install ompl"}
-        ),
+        "peers": _peer_setup(cfg, scn, with_peers),
         "cases": cases,
-        "means": means,
+        "means": _static_means(cases, with_peers),
         "paper": PAPER,
     }
 
-    equal: dict[str, Any] | None = None
-    if with_peers:
-        eq_cases = []
-        for c in cases:
-            e = res[("static", c["case"])]["equal_time"]
-            eq_cases.append({"case": c["case"], **_peer_row(e, c["shortest_m"])})
-        n_runs = sum(e["runs"] for e in eq_cases)
-        n_ok = sum(e["successes"] for e in eq_cases)
-        ratios = [
-            length / c["shortest_m"]
-            for e, c in zip(eq_cases, cases, strict=True)
-            for length in e["lengths_m"]
-        ]
-        equal = {
-            "min_budget_ms": MIN_EQUAL_TIME_MS,
-            "runs": n_runs,
-            "successes": n_ok,
-            "median_ratio": _median(ratios),
-            "cases": eq_cases,
+
+def _equal_time_section(static: dict[str, Any], res: dict) -> dict[str, Any] | None:
+    """RRT* given our RS plan time: ``results.json["equal_time"]`` (None without peers)."""
+    if not static["peers"]["available"]:
+        return None
+    cases = static["cases"]
+    eq_cases = []
+    for c in cases:
+        e = res[("static", c["case"])]["equal_time"]
+        eq_cases.append({"case": c["case"], **_peer_row(e, c["shortest_m"])})
+    ratios = [
+        length / c["shortest_m"]
+        for e, c in zip(eq_cases, cases, strict=True)
+        for length in e["lengths_m"]
+    ]
+    return {
+        "min_budget_ms": MIN_EQUAL_TIME_MS,
+        "runs": sum(e["runs"] for e in eq_cases),
+        "successes": sum(e["successes"] for e in eq_cases),
+        "median_ratio": _median(ratios),
+        "cases": eq_cases,
+    }
+
+
+def _moving_section(cfg: RunConfig, moving_names: Sequence[str], res: dict) -> dict[str, Any]:
+    """Fig. 17: ``results.json["moving"]``."""
+    dyn = _scenario(str(cfg.moving_file))
+    cases = [
+        {
+            "case": name,
+            "knowledge": dyn.case(name).knowledge,
+            "planners": {p: res[("moving", name, p)] for p in MOVING_PLANNERS},
         }
+        for name in moving_names
+    ]
+    return {"scenario": dyn.name, "file": cfg.moving_file.name, "cases": cases}
 
-    moving_cases = []
-    for name in moving_names:
-        case = dyn.case(name)
-        moving_cases.append(
-            {
-                "case": name,
-                "knowledge": case.knowledge,
-                "planners": {p: res[("moving", name, p)] for p in MOVING_PLANNERS},
-            }
-        )
 
+def _parameter_section(cfg: RunConfig, res: dict) -> dict[str, Any]:
+    """Figs. 22-24: ``results.json["parameters"]``, one study per parameter."""
+    scn = _scenario(str(cfg.static_file))
+    keys = [f"{p} {c}" for p in PARAM_PLANNERS for c in cfg.param_cases]
     studies = {}
     for param, values in cfg.param_values:
-        keys = [f"{p} {c}" for p in PARAM_PLANNERS for c in cfg.param_cases]
         per_value = [res[("param", param, v)] for v in values]
         studies[param] = {
             "values": list(values),
@@ -548,44 +613,50 @@ def _assemble(
             "success": {k: [pv[k]["success"] for pv in per_value] for k in keys},
             "reason": {k: [pv[k]["reason"] for pv in per_value] for k in keys},
         }
+    return {"cases": list(cfg.param_cases), "planners": list(PARAM_PLANNERS), "studies": studies}
 
-    bidir = []
-    for c in cases:
-        one, bi = c["planners"]["improved-apf-rs"], c["planners"]["bidirectional-apf-rs"]
-        bidir.append(
-            {
-                "case": c["case"],
-                "one_way_m": one["length_m"],
-                "bidirectional_m": bi["length_m"],
-                "length_ratio": _ratio(bi["length_m"], one["length_m"]),
-                "direction": bi["direction"],
-                "one_way_ms": one["plan_time_ms"],
-                "bidirectional_ms": bi["plan_time_ms"],
-                "time_ratio": (
-                    bi["plan_time_ms"] / one["plan_time_ms"]
-                    if one["plan_time_ms"] > 0
-                    else math.nan
-                ),
-            }
-        )
-    ok_pairs = [b for b in bidir if math.isfinite(b["length_ratio"])]
+
+def _bidirectional_pair(case: dict[str, Any]) -> dict[str, Any]:
+    one, bi = case["planners"]["improved-apf-rs"], case["planners"]["bidirectional-apf-rs"]
+    return {
+        "case": case["case"],
+        "one_way_m": one["length_m"],
+        "bidirectional_m": bi["length_m"],
+        "length_ratio": _ratio(bi["length_m"], one["length_m"]),
+        "direction": bi["direction"],
+        "one_way_ms": one["plan_time_ms"],
+        "bidirectional_ms": bi["plan_time_ms"],
+        "time_ratio": (
+            bi["plan_time_ms"] / one["plan_time_ms"] if one["plan_time_ms"] > 0 else math.nan
+        ),
+    }
+
+
+def _bidirectional_section(static_cases: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Figs. 25-26: ``results.json["bidirectional"]``."""
+    pairs = [_bidirectional_pair(c) for c in static_cases]
+    ok_pairs = [b for b in pairs if math.isfinite(b["length_ratio"])]
+    return {
+        "cases": pairs,
+        "means": {
+            "length_ratio": _mean([b["length_ratio"] for b in ok_pairs]),
+            "shorter": sum(b["length_ratio"] < 1.0 - 1e-9 for b in ok_pairs),
+            "time_ratio": _mean([b["time_ratio"] for b in pairs]),
+        },
+    }
+
+
+def _assemble(
+    cfg: RunConfig, static_names: Sequence[str], moving_names: Sequence[str], res: dict
+) -> dict[str, Any]:
+    """``results.json`` but for ``meta`` and ``figures``, from the jobs' results ``res``."""
+    static = _static_section(cfg, static_names, res)
     return {
         "static": static,
-        "equal_time": equal,
-        "moving": {"scenario": dyn.name, "file": cfg.moving_file.name, "cases": moving_cases},
-        "parameters": {
-            "cases": list(cfg.param_cases),
-            "planners": list(PARAM_PLANNERS),
-            "studies": studies,
-        },
-        "bidirectional": {
-            "cases": bidir,
-            "means": {
-                "length_ratio": _mean([b["length_ratio"] for b in ok_pairs]),
-                "shorter": sum(b["length_ratio"] < 1.0 - 1e-9 for b in ok_pairs),
-                "time_ratio": _mean([b["time_ratio"] for b in bidir]),
-            },
-        },
+        "equal_time": _equal_time_section(static, res),
+        "moving": _moving_section(cfg, moving_names, res),
+        "parameters": _parameter_section(cfg, res),
+        "bidirectional": _bidirectional_section(static["cases"]),
     }
 
 
@@ -605,419 +676,100 @@ def without_timing(data: Any) -> Any:
     return data
 
 
-# ---------------------------------------------------------------------------- figures
+# ---------------------------------------------------------------------- output folder
 
 
-def _figures(out: Path, cfg: RunConfig, data: dict[str, Any], res: dict) -> list[str]:
-    from apf_mujoco.bench.plotting import plot_bar_per_case, plot_parameter_study, plot_plans
+def _check_out_dir(out_dir: str | os.PathLike[str]) -> Path:
+    """The folder to replace (absolute; a symlink is followed), checked before any work.
 
-    scn = _scenario(str(cfg.static_file))
-    st = data["static"]
-    names = [c["case"] for c in st["cases"]]
-    plans = [(scn.case(n), res[("static", n)]["plans"]["improved-apf-rs"]) for n in names]
-    optimum = {n: res["optimum"][n]["path"] for n in names if len(res["optimum"][n]["path"]) >= 2}
-    plot_plans(
-        scn,
-        plans,
-        out / "fig13_paths.png",
-        title=f"{scn.name}: improved APF points (blue), RS paths (red), shortest (green) - Fig. 13",
-        optimum=optimum,
-    )
-
-    def col(planner: str, key: str) -> list[float]:
-        return [c["planners"][planner][key] for c in st["cases"]]
-
-    def peer(name: str, key: str) -> list[float]:
-        return [c["peers"][name][key] for c in st["cases"]]
-
-    lengths = {
-        "improved APF": col("improved-apf", "length_m"),
-        "improved APF + RS": col("improved-apf-rs", "length_m"),
-        "bidirectional APF + RS": col("bidirectional-apf-rs", "length_m"),
-    }
-    times = {k: col(p, "plan_time_ms") for k, p in zip(lengths, OURS[1:], strict=True)}
-    if st["peers"]["available"]:
-        for k, label in PEER_LABELS.items():
-            lengths[label] = peer(k, "length_m")
-            times[label] = peer(k, "plan_time_ms")
-    lengths["shortest path"] = [c["shortest_m"] for c in st["cases"]]
-    plot_bar_per_case(
-        names,
-        lengths,
-        out / "fig14_path_length.png",
-        ylabel="path length [m]",
-        title=f"Path length per case (Fig. 14), {scn.name}",
-    )
-    plot_bar_per_case(
-        names,
-        times,
-        out / "fig15_plan_time.png",
-        ylabel="median plan time [ms] (log)",
-        title="Planning time per case (Fig. 15), warm world view",
-        logy=True,
-    )
-
-    mv = data["moving"]["cases"]
-    steps = {
-        p: [
-            c["planners"][p]["n_control_steps"] if c["planners"][p]["success"] else math.nan
-            for c in mv
-        ]
-        for p in MOVING_PLANNERS
-    }
-    plot_bar_per_case(
-        [c["case"] for c in mv],
-        steps,
-        out / "fig17_time_steps.png",
-        ylabel="control steps (20 Hz) to reach the target",
-        title="Moving target (Fig. 17), MuJoCo closed loop",
-    )
-
-    for param, fig in PARAM_FIGURES.items():
-        study = data["parameters"]["studies"].get(param)
-        if study is None:
-            continue
-        plot_parameter_study(
-            study["values"],
-            study["length_m"],
-            out / fig,
-            xlabel=f"{param} (default {study['default']:g})",
-            ylabel="path length [m]",
-            title=f"Path length vs {param} (Fig. {22 + list(PARAM_FIGURES).index(param)})",
+    An existing folder must be empty or hold a ``results.json``: one that holds
+    other things is not a results folder, and is never replaced.
+    """
+    given = Path(out_dir)
+    check_writable(given / "results.json", "output")  # e.g. a file in the way
+    out = Path(os.path.realpath(given) if given.is_symlink() else os.path.abspath(given))
+    if out.is_dir() and not (out / "results.json").exists() and any(out.iterdir()):
+        raise OutputError(
+            f"output folder {str(given)!r} holds files but no results.json; it would be "
+            "replaced whole, so give a new or empty folder, or an old results folder"
         )
-
-    bd = data["bidirectional"]["cases"]
-    plot_bar_per_case(
-        [b["case"] for b in bd],
-        {
-            "one-way improved APF + RS": [b["one_way_m"] for b in bd],
-            "bidirectional APF + RS": [b["bidirectional_m"] for b in bd],
-        },
-        out / "fig25_bidirectional_length.png",
-        ylabel="path length [m]",
-        title="Bidirectional vs one-way path length (Fig. 25)",
-    )
-    plot_bar_per_case(
-        [b["case"] for b in bd],
-        {"bidirectional / one-way": [b["time_ratio"] for b in bd]},
-        out / "fig26_bidirectional_time.png",
-        ylabel="plan time ratio",
-        title="Bidirectional / one-way planning time (Fig. 26)",
-    )
-    return [f for f in FIGURES if (out / f).exists()]
+    check_writable(out.with_name(f".{out.name}.new"), "output")  # the folder beside it
+    return out
 
 
-# ---------------------------------------------------------------------------- markdown
+@contextlib.contextmanager
+def _replacing(out: Path) -> Iterator[Path]:
+    """Yield a new empty folder beside ``out``; when the block completes it replaces
+    ``out`` whole, when it raises it is removed (``out`` is left as it was)."""
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+    except OSError as err:
+        raise OutputError(f"output folder {str(out)!r}: {err.strerror or err}") from None
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)  # mkdtemp makes 0700; results are for sharing
+        _swap_in(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
-def _f(x: Any, nd: int = 2) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return f"{x:.{nd}f}"
-
-
-def _len_cell(row: dict[str, Any]) -> str:
-    if not row["success"]:
-        return f"failed ({row.get('reason') or 'no path'})"
-    return f"{_f(row['length_m'])} ({_f(row['ratio'], 3)})"
-
-
-def _times(row: dict[str, Any]) -> str:
-    return f"{_f(row['plan_time_ms'], 3)} / {_f(row['plan_time_cold_ms'], 3)}"
-
-
-def _table(head: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return lines
-
-
-def _markdown(data: dict[str, Any]) -> str:
-    meta, st = data["meta"], data["static"]
-    peers = st["peers"]["available"]
-    peer_keys = list(PEER_LABELS) if peers else []
-    L: list[str] = [
-        "# Reproduction: improved APF-based regression search",
-        "",
-        f"Paper: {PAPER_CITATION}.",
-        "",
-        f"* date: {meta['date']}",
-        f"* machine: {meta['machine']}",
-        f"* apf-mujoco {meta['package_version']}, seed {meta['seed']}, "
-        f"{'fast (smoke) run' if meta['fast'] else 'full run'}, {meta['workers']} worker(s), "
-        f"{meta['wall_time_s']:.0f} s",
-        f"* timing: {meta['timing_note']}",
-        "",
-        "Lengths are metres, with the ratio to the true shortest collision-free path of "
-        "the robot centre in C-space in brackets (visibility graph; a lower bound, so "
-        "every ratio is >= 1). Means are over the cases a planner succeeded in.",
-        "",
-        "## Static cases (Figs. 13-15)",
-        "",
-        f"`{st['file']}`, {len(st['cases'])} cases. Plan times: median of {st['repeats']} "
-        f"plans on a prepared world view (warm, as in replanning) / median of "
-        f"{st['cold_repeats']} on a fresh one (cold: free-space polygons built inside the "
-        "timing).",
-        "",
-    ]
-    if peers:
-        p = st["peers"]
-        L += [
-            "OMPL peers (`apf_mujoco.bench.peers`): same C-space, "
-            f"clearance D0 = {p['clearance']:g} m "
-            "(start and goal exempt), exact segment checks; RRTConnect until its first "
-            f"solution, RRT* for {p['RRTstar_budget_ms']:g} ms, both then `simplifyMax`. "
-            f"Median over {p['RRTConnect_runs']} / {p['RRTstar_runs']} seeds.",
-            "",
-        ]
-    else:
-        L += [f"OMPL peers: {st['peers']['note']}.", ""]
-    head = ["case", "shortest m", "apf", *OURS[1:], *(PEER_LABELS[k] for k in peer_keys)]
-    rows = []
-    for c in st["cases"]:
-        apf = c["planners"]["apf"]
-        cells = [
-            c["case"],
-            _f(c["shortest_m"]),
-            "ok" if apf["success"] else f"fail ({apf['reason']})",
-        ]
-        cells += [_len_cell(c["planners"][p]) for p in OURS[1:]]
-        cells += [_len_cell(c["peers"][k]) for k in peer_keys]
-        rows.append(cells)
-    m = st["means"]
-
-    def mean_cell(k: str) -> str:
-        s = m[k]
-        n = "" if s["successes"] == s["cases"] else f", {s['successes']} cases"
-        return f"{_f(s['length_m'])} ({_f(s['ratio'], 3)}{n})"
-
-    rows.append(
-        [
-            "**mean**",
-            _f(m["shortest_m"]),
-            f"{m['apf']['successes']}/{m['apf']['cases']} ok",
-            *(mean_cell(p) for p in OURS[1:]),
-            *(mean_cell(k) for k in peer_keys),
-        ]
-    )
-    rows.append(
-        [
-            "paper (its map)",
-            "-",
-            "-",
-            f"{PAPER['improved-apf']['length_m']:.2f}",
-            f"{PAPER['improved-apf-rs']['length_m']:.2f}",
-            "-",
-            *("-" for _ in peer_keys),
-        ]
-    )
-    L += ["### Path length (Fig. 14)", "", *_table(head, rows), ""]
-
-    head = ["case", *OURS, *(PEER_LABELS[k] for k in peer_keys)]
-    rows = []
-    for c in st["cases"]:
-        cells = [c["case"]]
-        cells += [_times(c["planners"][p]) for p in OURS]
-        cells += [_f(c["peers"][k]["plan_time_ms"], 1) for k in peer_keys]
-        rows.append(cells)
-    rows.append(
-        [
-            "**mean**",
-            *(_times(m[p]) for p in OURS),
-            *(_f(m[k]["plan_time_ms"], 1) for k in peer_keys),
-        ]
-    )
-    rows.append(
-        [
-            "paper (C++)",
-            "-",
-            f"{PAPER['improved-apf']['plan_time_ms']:.1f}",
-            f"{PAPER['improved-apf-rs']['plan_time_ms']:.1f}",
-            "-",
-            *("-" for _ in peer_keys),
-        ]
-    )
-    L += [
-        "### Plan time, ms (Fig. 15): ours warm / cold; OMPL whole call",
-        "",
-        *_table(head, rows),
-        "",
-        "![Fig. 13](fig13_paths.png)",
-        "",
-        "![Fig. 14](fig14_path_length.png) ![Fig. 15](fig15_plan_time.png)",
-        "",
-    ]
-
-    eq = data["equal_time"]
-    if eq is not None:
-        ours_rs = m["improved-apf-rs"]
-        budgets = [c["budget_ms"] for c in eq["cases"]]
-        L += [
-            "### At equal time",
-            "",
-            f"Given each case's improved-apf-rs median plan time as its budget (at least "
-            f"{eq['min_budget_ms']:g} ms; here {min(budgets):.2f}-{max(budgets):.2f} ms), "
-            f"RRT*+simplify found a path in {eq['successes']} of {eq['runs']} runs "
-            f"({len(eq['cases'])} cases x {eq['cases'][0]['runs']} seeds), median ratio to the "
-            f"optimum {_f(eq['median_ratio'], 3)}; improved-apf-rs succeeded in "
-            f"{ours_rs['successes']}/{ours_rs['cases']} cases with mean ratio "
-            f"{_f(ours_rs['ratio'], 3)}. (An RRT* call takes longer than its budget: "
-            "set-up and simplification come on top.)",
-            "",
-            *_table(
-                ["case", "budget ms", "RRT* successes", "median m (ratio)", "call ms"],
-                [
-                    [
-                        c["case"],
-                        _f(c["budget_ms"], 2),
-                        f"{c['successes']}/{c['runs']}",
-                        _len_cell(c) if c["successes"] else "-",
-                        _f(c["plan_time_ms"], 2),
-                    ]
-                    for c in eq["cases"]
-                ],
-            ),
-            "",
-        ]
-
-    mv = data["moving"]
-    rows = []
-    for c in mv["cases"]:
-        cells = [c["case"], c["knowledge"]]
-        for p in MOVING_PLANNERS:
-            r = c["planners"][p]
-            ok = "ok" if r["success"] else f"fail ({r['reason']})"
-            cells += [f"{r['n_control_steps']} ({ok})", _f(r["sim_time_s"], 2)]
-        rows.append(cells)
-    head = ["case", "knowledge"]
-    for p in MOVING_PLANNERS:
-        head += [f"{p} steps", f"{p} sim s"]
-    L += [
-        "## Moving target (Fig. 17)",
-        "",
-        f"`{mv['file']}`, cases with a moving target, driven in MuJoCo with replanning "
-        "every control step (20 Hz); steps = control steps until the robot centre is "
-        "within 0.1 m of the target.",
-        "",
-        *_table(head, rows),
-        "",
-        "![Fig. 17](fig17_time_steps.png)",
-        "",
-    ]
-
-    pr = data["parameters"]
-    L += [
-        "## Parameter study (Figs. 22-24)",
-        "",
-        f"Path length (m) on cases {', '.join(pr['cases'])} as one parameter varies "
-        "(the others at their defaults).",
-        "",
-    ]
-    for param, study in pr["studies"].items():
-        keys = list(study["length_m"])
-        rows = [
-            [
-                f"{v:g}",
-                *(
-                    _f(study["length_m"][k][i])
-                    if study["success"][k][i]
-                    else f"fail ({study['reason'][k][i]})"
-                    for k in keys
-                ),
-            ]
-            for i, v in enumerate(study["values"])
-        ]
-        L += [
-            f"### {param} (default {study['default']:g})",
-            "",
-            *_table([param, *keys], rows),
-            "",
-            f"![{param}]({PARAM_FIGURES[param]})",
-            "",
-        ]
-
-    bd = data["bidirectional"]
-    rows = [
-        [
-            b["case"],
-            _f(b["one_way_m"]),
-            _f(b["bidirectional_m"]),
-            _f(b["length_ratio"], 3),
-            b["direction"],
-            _f(b["one_way_ms"], 3),
-            _f(b["bidirectional_ms"], 3),
-            _f(b["time_ratio"], 2),
-        ]
-        for b in bd["cases"]
-    ]
-    bm = bd["means"]
-    rows.append(
-        [
-            "**mean**",
-            "",
-            "",
-            _f(bm["length_ratio"], 3),
-            f"{bm['shorter']} shorter",
-            "",
-            "",
-            _f(bm["time_ratio"], 2),
-        ]
-    )
-    L += [
-        "## Bidirectional (Figs. 25-26)",
-        "",
-        *_table(
-            [
-                "case",
-                "one-way RS m",
-                "bidirectional m",
-                "length ratio",
-                "kept",
-                "one-way ms",
-                "bidirectional ms",
-                "time ratio",
-            ],
-            rows,
-        ),
-        "",
-        "![Fig. 25](fig25_bidirectional_length.png) ![Fig. 26](fig26_bidirectional_time.png)",
-        "",
-    ]
-    return "\n".join(L)
-
-
-def summary_table(data: dict[str, Any]) -> str:
-    """The headline: means over the static cases next to the paper's."""
-    st = data["static"]
-    m = st["means"]
-    rows = [(p, p) for p in OURS]
-    if st["peers"]["available"]:
-        rows += [(k, PEER_LABELS[k]) for k in PEER_LABELS]
-    head = (
-        f"{'planner':<22} {'success':>7} {'mean m':>7} {'ratio':>6} {'max':>6} "
-        f"{'plan ms':>8}  paper (C++)"
-    )
-    lines = [f"{st['scenario']}: means over {len(st['cases'])} static cases", head, "-" * len(head)]
-    for key, label in rows:
-        s = m[key]
-        paper = PAPER.get(key)
-        ref = f"{paper['length_m']:.2f} m, {paper['plan_time_ms']:.1f} ms" if paper else "-"
-        lines.append(
-            f"{label:<22} {s['successes']:>4}/{s['cases']:<2} {_f(s['length_m']):>7} "
-            f"{_f(s['ratio'], 3):>6} {_f(s['max_ratio'], 3):>6} "
-            f"{_f(s['plan_time_ms'], 3):>8}  {ref}"
-        )
-    lines.append(f"{'shortest path':<22} {'':>7} {_f(m['shortest_m']):>7}")
-    eq = data["equal_time"]
-    if eq is not None:
-        lines.append(
-            f"RRT* at equal time: {eq['successes']}/{eq['runs']} runs found a path, "
-            f"median ratio {_f(eq['median_ratio'], 3)}"
-        )
-    return "\n".join(lines)
+def _swap_in(new: Path, out: Path) -> None:
+    """Rename ``new`` to ``out``; an existing ``out`` is moved aside first, deleted after."""
+    try:
+        if not out.exists():
+            os.rename(new, out)
+            return
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        old.rmdir()  # a free name beside ``out``
+        os.rename(out, old)
+    except OSError as err:
+        raise OutputError(f"output folder {str(out)!r}: {err.strerror or err}") from None
+    try:
+        os.rename(new, out)
+    except BaseException as err:
+        os.rename(old, out)
+        if isinstance(err, OSError):
+            raise OutputError(f"output folder {str(out)!r}: {err.strerror or err}") from None
+        raise
+    shutil.rmtree(old, ignore_errors=True)
 
 
 # ------------------------------------------------------------------------------ entry
+
+
+def _jobs(cfg: RunConfig, static_names: Sequence[str], moving_names: Sequence[str]) -> list[Job]:
+    """Every job of a run, the shortest paths first."""
+    jobs: list[Job] = [("optimum", _job_optimum, (cfg, tuple(static_names)))]
+    jobs += [(("static", n), _job_static, (cfg, n)) for n in static_names]
+    jobs += [
+        (("moving", n, p), _job_moving, (cfg, n, p)) for n in moving_names for p in MOVING_PLANNERS
+    ]
+    jobs += [(("param", k, v), _job_param, (cfg, k, v)) for k, vs in cfg.param_values for v in vs]
+    return jobs
+
+
+def _meta(cfg: RunConfig, workers: int) -> dict[str, Any]:
+    """``results.json["meta"]``: the paper, the run and the machine (wall time set last)."""
+    return {
+        "paper": PAPER_CITATION,
+        "date": datetime.now().astimezone().isoformat(timespec="seconds"),
+        "machine": machine_description(),
+        "package_version": __version__,
+        "seed": cfg.seed,
+        "fast": cfg.fast,
+        "workers": workers,
+        "timing_note": (
+            f"plan times are measured inside {workers} worker process(es), one plan after "
+            f"another within a job, while the other workers run their own jobs on "
+            f"this {os.cpu_count()}-core machine; RRT* runs for a fixed time, so its "
+            "results depend on the machine and its load too"
+        ),
+        "wall_time_s": math.nan,
+    }
 
 
 def reproduce(
@@ -1028,18 +780,24 @@ def reproduce(
     seed: int = 0,
     progress: bool = True,
     config: RunConfig | None = None,
+    scenario_dir: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
     """Rerun the paper's evaluation into ``out_dir``; return what ``results.json`` holds.
 
-    ``config`` overrides the run chosen by ``fast`` and ``seed`` (see :func:`run_config`).
-    Raises :class:`~apf_mujoco.output.OutputError` when ``out_dir`` cannot be written
-    (before any work).
+    ``config`` overrides the run chosen by ``fast`` and ``seed`` (see :func:`run_config`);
+    ``scenario_dir`` reads ``paper_like.yaml`` and ``dynamic.yaml`` from that
+    folder instead of the packaged scenarios. ``out_dir`` is replaced whole
+    once every file is written (built in a temporary folder beside it, then
+    renamed); a run that fails or is interrupted leaves it as it was. Raises
+    :class:`~apf_mujoco.output.OutputError` when ``out_dir`` cannot be written
+    or is an existing folder that holds no ``results.json`` (before any work).
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     cfg = config or run_config(fast, seed)
-    out = Path(out_dir)
-    check_writable(out / "results.json", "output")
+    if scenario_dir is not None:
+        cfg = dataclasses.replace(cfg, scenario_dir=Path(scenario_dir))
+    out = _check_out_dir(out_dir)
     t0 = time.perf_counter()
     scn = _scenario(str(cfg.static_file))
     dyn = _scenario(str(cfg.moving_file))
@@ -1047,82 +805,66 @@ def reproduce(
     moving_names = [
         c.name for c in dyn.select_cases(cfg.moving_cases) if c.target_motion is not None
     ]
-    jobs: list[Job] = [("optimum", _job_optimum, (cfg, tuple(static_names)))]
-    jobs += [(("static", n), _job_static, (cfg, n)) for n in static_names]
-    jobs += [
-        (("moving", n, p), _job_moving, (cfg, n, p)) for n in moving_names for p in MOVING_PLANNERS
-    ]
-    jobs += [(("param", k, v), _job_param, (cfg, k, v)) for k, vs in cfg.param_values for v in vs]
-    res = _run_jobs(jobs, workers, progress)
-
+    res = _run_jobs(_jobs(cfg, static_names, moving_names), workers, progress)
     data: dict[str, Any] = {
-        "meta": {
-            "paper": PAPER_CITATION,
-            "date": datetime.now().astimezone().isoformat(timespec="seconds"),
-            "machine": machine_description(),
-            "package_version": __version__,
-            "seed": cfg.seed,
-            "fast": cfg.fast,
-            "workers": workers,
-            "timing_note": (
-                f"plan times are measured inside {workers} worker process(es), one plan after "
-                f"another within a job, while the other workers run their own jobs on "
-                f"this {os.cpu_count()}-core machine; RRT* runs for a fixed time, so its "
-                "results depend on the machine and its load too"
-            ),
-            "wall_time_s": math.nan,
-        },
+        "meta": _meta(cfg, workers),
+        "tuning": {scn.name: scn.tuning.as_dict(), dyn.name: dyn.tuning.as_dict()},
         **_assemble(cfg, static_names, moving_names, res),
     }
-    out.mkdir(parents=True, exist_ok=True)
-    data["figures"] = _figures(out, cfg, data, res)
-    data["meta"]["wall_time_s"] = time.perf_counter() - t0
-    with atomic_path(out / "results.md", "results.md") as tmp:
-        tmp.write_text(_markdown(data), encoding="utf-8")
-    write_json(out / "results.json", data, "results.json")
+    plans = {n: res[("static", n)]["plans"]["improved-apf-rs"] for n in static_names}
+    optimum = {n: res["optimum"][n]["path"] for n in static_names}
+    with _replacing(out) as tmp:
+        data["figures"] = report.figures(tmp, scn, data, plans, optimum)
+        data["meta"]["wall_time_s"] = time.perf_counter() - t0
+        (tmp / "results.md").write_text(report.markdown(data), encoding="utf-8")
+        write_json(tmp / "results.json", data, "results.json")
     return data
 
 
-class _UsageError(Exception):
-    pass
+def _folder(text: str) -> Path:
+    """An argparse ``type``: an existing folder."""
+    if not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"not a folder: {text!r}")
+    return Path(text)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # type: ignore[override]
-        raise _UsageError(message)
-
-
-def _count(minimum: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
-        return value
-
-    return parse
-
-
-def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
-    """``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]``."""
-    parser = _Parser(
+def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser of :func:`main` (errors raise instead of exiting)."""
+    parser = Parser(
         prog=prog or "apf-mujoco reproduce",
         description="Regenerate the paper's tables and figures (Figs. 13-17, 22-26) from scratch.",
     )
-    parser.add_argument("--out", required=True, help="output folder (created if missing)")
+    parser.add_argument(
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="output folder: created, or replaced whole once the run is complete",
+    )
     parser.add_argument("--fast", action="store_true", help="a smoke run, under a minute")
-    parser.add_argument("--workers", type=_count(1), default=2, help="processes (default 2)")
-    parser.add_argument("--seed", type=_count(0), default=0, help="random seed (default 0)")
+    parser.add_argument(
+        "--workers", type=int_at_least(1), default=2, metavar="N", help="worker processes"
+    )
+    parser.add_argument("--seed", type=int_at_least(0), default=0, metavar="S", help="random seed")
+    parser.add_argument(
+        "--scenarios",
+        type=_folder,
+        metavar="DIR",
+        help=f"read {STATIC_SCENARIO}.yaml and {MOVING_SCENARIO}.yaml from DIR "
+        "(default: the scenarios packaged with apf_mujoco)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    try:
-        args = parser.parse_args(argv)
-    except _UsageError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    except SystemExit as exit_:  # --help
-        return int(exit_.code or 0)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
+    """``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]``.
+
+    0 when done, 2 for bad arguments, an unwritable ``--out`` or a bad scenario
+    file, 130 when interrupted (the old ``--out`` left as it was).
+    """
+    args = parse_args(build_parser(prog), argv)
+    if isinstance(args, int):
+        return args
     try:
         data = reproduce(
             args.out,
@@ -1130,10 +872,14 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
             workers=args.workers,
             seed=args.seed,
             progress=not args.no_progress,
+            scenario_dir=args.scenarios,
         )
-    except OutputError as err:
+    except (OutputError, ScenarioError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"interrupted: {args.out} is left as it was", file=sys.stderr)
+        return 130
     print(summary_table(data))
     files = ["results.md", "results.json", *data["figures"]]
     print(

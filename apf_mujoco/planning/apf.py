@@ -1,11 +1,14 @@
-"""APF stepping: the point sequence of the (traditional or improved) APF.
+"""APF stepping: the point sequence of the traditional or the improved APF.
 
-``q_{i+1} = q_i + step * F(q_i) / |F(q_i)|`` (paper Section 2, eq. (12)),
-stopped when the goal is within one step, when the robot is stuck
-(:mod:`apf_mujoco.planning.local_minimum`) or when the step budget is spent. A step
-that would end inside or cross a C-space obstacle is never taken: the loop
-stops with ``BLOCKED`` instead, which the improved planner treats like a local
-minimum and escapes by wall-following (:mod:`apf_mujoco.planning.wall_following`).
+The robot follows the net force of eq. (12) (paper Section 3.1) in steps of
+fixed length ``step`` (Table 1's step size): ``q_{i+1} = q_i + step * F(q_i) /
+|F(q_i)|``, stopped when the goal is within one step, when the robot is stuck
+(:mod:`apf_mujoco.planning.local_minimum`) or when the step budget is spent. A
+step that would end inside or cross a C-space obstacle is never taken: the
+loop stops with ``BLOCKED`` instead, which the improved planner treats like a
+local minimum. The improved planner escapes every stop by wall-following
+(Section 3.2, Fig. 7: :mod:`apf_mujoco.planning.wall_following`), remembering
+its stops and leave points in an :class:`~apf_mujoco.planning.escape.EscapeState`.
 
 The loop is compiled (numba); one call runs until an event, so a whole plan
 costs a handful of Python calls.
@@ -19,113 +22,119 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from apf_mujoco.planning.escape import EscapeState
 from apf_mujoco.planning.forces import net_force
 from apf_mujoco.planning.geometry import obstacle_features, segment_clearance
 from apf_mujoco.planning.local_minimum import (
-    BLOCKED,
-    LOCAL_MINIMUM,
-    MAX_STEPS,
-    NO_PROGRESS,
-    OSCILLATION,
-    REACHED,
-    STATUS_NAMES,
-    StuckCriteria,
+    STUCK,
+    StepStatus,
     is_local_minimum,
     is_oscillating,
     lacks_progress,
+    stuck_criteria,
 )
-from apf_mujoco.planning.scenario import Params
-from apf_mujoco.planning.wall_following import follow_wall_known
+from apf_mujoco.planning.scenario import Params, Tuning
+from apf_mujoco.planning.wall_following import WallFollowResult, follow_wall_known
 from apf_mujoco.planning.world import WorldView
+
+__all__ = [
+    "ApfOutcome",
+    "apf_point_sequence",
+    "apf_steps",
+    "default_step_budget",
+    "field_params",
+    "stuck_reason",
+]
+
+# The statuses as plain integers: compile-time constants of the kernels below.
+_REACHED = int(StepStatus.REACHED)
+_LOCAL_MINIMUM = int(StepStatus.LOCAL_MINIMUM)
+_OSCILLATION = int(StepStatus.OSCILLATION)
+_NO_PROGRESS = int(StepStatus.NO_PROGRESS)
+_BLOCKED = int(StepStatus.BLOCKED)
+_MAX_STEPS = int(StepStatus.MAX_STEPS)
 
 
 @njit(cache=True)
-def goal_clearances(gx, gy, boxes, circles, points, groups, n_groups, bounds):
+def goal_clearances(gx, gy, w):
     """C-space clearance of the goal from every obstacle (for eqs. (19)-(20))."""
-    n = boxes.shape[0] + circles.shape[0] + 4 + n_groups
-    feats = np.empty((n, 4))
-    obstacle_features(gx, gy, boxes, circles, points, groups, n_groups, bounds, feats)
+    feats = np.empty((w.n_obstacles, 4))
+    obstacle_features(gx, gy, w, feats)
     return feats[:, 0].copy()
 
 
 @njit(cache=True)
-def apf_steps(
-    qx,
-    qy,
-    gx,
-    gy,
-    boxes,
-    circles,
-    points,
-    groups,
-    n_groups,
-    bounds,
-    params,
-    criteria,
-    improved,
-    out,
-):
-    """Step the APF from ``q`` towards ``g``, writing points into ``out``.
+def _finish_at_goal(qx, qy, gx, gy, w, step, n, out):
+    """The goal within one step and in the clear: ``(n, status)`` with the goal
+    appended, or ``(-1, -1)`` when the goal is not reachable from here yet."""
+    dist_g = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
+    if dist_g > step or segment_clearance(qx, qy, gx, gy, w) < 0.0:
+        return -1, -1
+    if n >= out.shape[0]:
+        return n, _MAX_STEPS
+    if dist_g > 1e-9:
+        out[n, 0] = gx
+        out[n, 1] = gy
+        return n + 1, _REACHED
+    out[n - 1, 0] = gx  # already there up to round-off: snap, do not repeat the point
+    out[n - 1, 1] = gy
+    return n, _REACHED
 
-    ``params`` = ``[k, d, eta, rho0, d_ob, d_gr, D0, step]`` (Table 1),
-    ``criteria`` = :meth:`StuckCriteria.as_array`. ``out[0]`` is ``q``; at most
-    ``len(out) - 1`` steps are taken. Returns ``(n_points, status, |F|)`` with a
-    status of :mod:`apf_mujoco.planning.local_minimum` (``MAX_STEPS`` when ``out`` filled up).
+
+@njit(cache=True)
+def _would_collide(qx, qy, nx, ny, feats, w, step):
+    """Whether the step ``q -> n`` enters or crosses a C-space obstacle (checked
+    exactly only when an obstacle is within one step)."""
+    here = feats[0, 0]
+    for i in range(1, feats.shape[0]):
+        here = min(here, feats[i, 0])
+    return here <= step * 1.000001 and segment_clearance(qx, qy, nx, ny, w) <= 0.0
+
+
+@njit(cache=True)
+def apf_steps(qx, qy, gx, gy, w, params, criteria, improved, out):
+    """Step the APF from ``q`` towards ``g`` in world ``w``, writing points into ``out``.
+
+    ``params`` = :func:`field_params`, ``criteria`` =
+    :func:`~apf_mujoco.planning.local_minimum.stuck_criteria`. ``out[0]`` is
+    ``q``; at most ``len(out) - 1`` steps are taken. Returns ``(n_points,
+    status)``, the status a :class:`StepStatus` (``MAX_STEPS`` when ``out``
+    filled up).
     """
-    k = params[0]
-    d = params[1]
-    eta = params[2]
-    rho0 = params[3]
-    d_ob = params[4]
-    d_gr = params[5]
-    step = params[7]
-    eps = criteria[0]
-    n_obs = boxes.shape[0] + circles.shape[0] + 4 + n_groups
-    feats = np.empty((n_obs, 4))
-    gclear = goal_clearances(gx, gy, boxes, circles, points, groups, n_groups, bounds)
-    sides = np.zeros(n_obs, dtype=np.int64)
+    k, d, eta, rho0, d_ob, d_gr, step = (
+        params[0],
+        params[1],
+        params[2],
+        params[3],
+        params[4],
+        params[5],
+        params[6],
+    )
+    feats = np.empty((w.n_obstacles, 4))
+    gclear = goal_clearances(gx, gy, w)
+    sides = np.zeros(w.n_obstacles, dtype=np.int64)
     best = np.empty(out.shape[0])
-    cap = out.shape[0]
     out[0, 0] = qx
     out[0, 1] = qy
-    dist0 = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
-    best[0] = dist0
+    best[0] = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
     n = 1
-    fnorm = 0.0
     while True:
-        dist_g = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
-        if dist_g <= step and (
-            segment_clearance(qx, qy, gx, gy, boxes, circles, points, bounds) >= 0.0
-        ):
-            if n >= cap:
-                return n, MAX_STEPS, fnorm
-            if dist_g > 1e-9:
-                out[n, 0] = gx
-                out[n, 1] = gy
-                n += 1
-            else:  # already there up to round-off: snap, do not repeat the point
-                out[n - 1, 0] = gx
-                out[n - 1, 1] = gy
-            return n, REACHED, fnorm
-        if n >= cap:
-            return n, MAX_STEPS, fnorm
-        obstacle_features(qx, qy, boxes, circles, points, groups, n_groups, bounds, feats)
+        done, status = _finish_at_goal(qx, qy, gx, gy, w, step, n, out)
+        if done >= 0:
+            return done, status
+        if n >= out.shape[0]:
+            return n, _MAX_STEPS
+        obstacle_features(qx, qy, w, feats)
         fx, fy = net_force(
             qx, qy, gx, gy, feats, gclear, sides, k, d, eta, rho0, d_ob, d_gr, improved
         )
+        if is_local_minimum(fx, fy, criteria[0]):
+            return n, _LOCAL_MINIMUM
         fnorm = math.sqrt(fx * fx + fy * fy)
-        if is_local_minimum(fx, fy, eps):
-            return n, LOCAL_MINIMUM, fnorm
         nx = qx + step * fx / fnorm
         ny = qy + step * fy / fnorm
-        # Hard guarantee: never end inside or cross a C-space obstacle.
-        here = feats[0, 0]
-        for i in range(1, n_obs):
-            here = min(here, feats[i, 0])
-        if here <= step * 1.000001 and (
-            segment_clearance(qx, qy, nx, ny, boxes, circles, points, bounds) <= 0.0
-        ):
-            return n, BLOCKED, fnorm
+        if _would_collide(qx, qy, nx, ny, feats, w, step):  # never inside an obstacle
+            return n, _BLOCKED
         qx = nx
         qy = ny
         out[n, 0] = qx
@@ -133,9 +142,9 @@ def apf_steps(
         best[n] = min(best[n - 1], math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2))
         n += 1
         if is_oscillating(out, n, criteria[1], criteria[2], step):
-            return n, OSCILLATION, fnorm
+            return n, _OSCILLATION
         if lacks_progress(best, n, criteria[3], criteria[4]):
-            return n, NO_PROGRESS, fnorm
+            return n, _NO_PROGRESS
 
 
 # ---------------------------------------------------------------------------
@@ -145,44 +154,63 @@ def apf_steps(
 
 @dataclass(frozen=True)
 class ApfOutcome:
-    """The APF point sequence and how it ended."""
+    """The APF point sequence, how it ended, and how many wall-follows it took."""
 
     points: np.ndarray
     success: bool
     reason: str  # "" on success
     wall_follows: int
-    steps: int
 
 
-def params_array(params: Params) -> np.ndarray:
-    """Table 1 parameters in the order :func:`apf_steps` expects."""
+def field_params(params: Params) -> np.ndarray:
+    """Table 1's field parameters and step in the order :func:`apf_steps` reads them:
+    ``[k, d, eta, rho0, d_ob, d_gr, step]``."""
     return np.array(
-        [
-            params.k,
-            params.d,
-            params.eta,
-            params.rho0,
-            params.d_ob,
-            params.d_gr,
-            params.D0,
-            params.step,
-        ],
+        [params.k, params.d, params.eta, params.rho0, params.d_ob, params.d_gr, params.step],
         dtype=np.float64,
     )
 
 
-def default_step_budget(world: WorldView, step: float) -> int:
-    """A generous but bounded number of steps: 25 world perimeters."""
-    return int(25 * 2 * (world.size[0] + world.size[1]) / step)
+def default_step_budget(world: WorldView, step: float, tuning: Tuning | None = None) -> int:
+    """A generous but bounded number of steps: ``tuning.budget_perimeters`` world perimeters."""
+    perimeters = (tuning or Tuning()).budget_perimeters
+    return int(perimeters * 2 * (world.size[0] + world.size[1]) / step)
 
 
-def _stuck_reason(world: WorldView, q: np.ndarray, goal: np.ndarray, status: int, rho0: float):
-    """Name a traditional-APF failure the way the paper does (Fig. 1)."""
-    if status in (LOCAL_MINIMUM, OSCILLATION, NO_PROGRESS, BLOCKED):
+def stuck_reason(
+    world: WorldView, q: np.ndarray, goal: np.ndarray, status: StepStatus, rho0: float
+) -> str:
+    """Name an APF failure the way the paper does (Fig. 1): a stop near a goal
+    that lies within an obstacle's repulsion is the non-reachable target."""
+    if status in STUCK:
         goal_clear = world.clearance(goal)
         if goal_clear < rho0 and float(np.hypot(*(q - goal))) <= 2.0 * rho0 + goal_clear:
             return "non_reachable_target"
-    return STATUS_NAMES[status]
+    return status.reason
+
+
+class _PointSequence:
+    """The growing APF point sequence of one plan, within its step budget."""
+
+    def __init__(self, start: np.ndarray, budget: int) -> None:
+        self.chunks = [start[None]]
+        self.q = start
+        self.used = 0
+        self.budget = budget
+
+    @property
+    def left(self) -> int:
+        return max(self.budget - self.used, 0)
+
+    def add(self, points: np.ndarray) -> None:
+        take = points[: self.left]
+        if len(take):
+            self.chunks.append(take)
+            self.used += len(take)
+            self.q = take[-1].copy()
+
+    def outcome(self, success: bool, reason: str, wall_follows: int) -> ApfOutcome:
+        return ApfOutcome(np.vstack(self.chunks), success, reason, wall_follows)
 
 
 def apf_point_sequence(
@@ -193,7 +221,7 @@ def apf_point_sequence(
     *,
     improved: bool = True,
     escape: bool = True,
-    criteria: StuckCriteria | None = None,
+    tuning: Tuning | None = None,
     max_steps: int | None = None,
 ) -> ApfOutcome:
     """The APF point sequence from ``start`` to ``goal``.
@@ -204,87 +232,81 @@ def apf_point_sequence(
     wall-following (Fig. 7) until the goal is reached, the robot laps a wall
     without a leave point, or the step budget is spent.
     """
-    criteria = criteria or StuckCriteria()
-    crit = criteria.as_array()
-    prm = params_array(params)
-    step = params.step
-    budget = max_steps if max_steps is not None else default_step_budget(world, step)
-    q = np.asarray(start, dtype=np.float64).copy()
+    tuning = tuning or Tuning()
+    crit = stuck_criteria(tuning)
+    prm = field_params(params)
+    budget = max_steps if max_steps is not None else default_step_budget(world, params.step, tuning)
     g = np.asarray(goal, dtype=np.float64)
-    boxes, circles, points, bounds = world.arrays
-    chunks = [q[None]]
-    used = 0
-    best_stuck = math.inf
+    seq = _PointSequence(np.asarray(start, dtype=np.float64).copy(), budget)
+    memory = EscapeState(params, tuning)
     wall_follows = 0
-    stops: list[np.ndarray] = []
-    leave_points: list[np.ndarray] = []
-    last_direction = 0
     while True:
-        out = np.empty((max(budget - used, 0) + 1, 2))
-        n, status, _ = apf_steps(
-            q[0],
-            q[1],
-            g[0],
-            g[1],
-            boxes,
-            circles,
-            points,
-            world.groups,
-            world.n_groups,
-            bounds,
-            prm,
-            crit,
-            improved,
-            out,
-        )
-        chunks.append(out[1:n])
-        used += n - 1
-        q = out[n - 1].copy()
-        if status == REACHED:
-            return ApfOutcome(np.vstack(chunks), True, "", wall_follows, used)
-        if status == MAX_STEPS or used >= budget:
-            return ApfOutcome(np.vstack(chunks), False, "max_steps", wall_follows, used)
+        out = np.empty((seq.left + 1, 2))
+        q = seq.q
+        n, code = apf_steps(q[0], q[1], g[0], g[1], world.kernel, prm, crit, improved, out)
+        status = StepStatus(code)
+        seq.add(out[1:n])
+        if status == StepStatus.REACHED:
+            return seq.outcome(True, "", wall_follows)
+        if status == StepStatus.MAX_STEPS or seq.left == 0:
+            return seq.outcome(False, "max_steps", wall_follows)
         if not escape:
-            reason = _stuck_reason(world, q, g, status, params.rho0)
-            return ApfOutcome(np.vstack(chunks), False, reason, wall_follows, used)
-        dist = float(np.hypot(*(q - g)))
-        best_stuck = min(best_stuck, dist)
-        clear_here = world.clearance(q)
-        offset = params.D0 if clear_here >= params.D0 else max(0.9 * clear_here, 0.02)
-        # Back at an earlier stop: keep circulating the same way (Bug-like), and
-        # never leave where an earlier leave led back into a minimum.
-        again = any(float(np.hypot(*(q - s))) <= 3 * step for s in stops)
+            return seq.outcome(False, stuck_reason(world, seq.q, g, status, params.rho0), 0)
+        wf = _escape_by_wall(world, seq.q, g, params, tuning, memory)
+        wall_follows += 1
+        if len(wf.points) == 0 and not wf.left:
+            return seq.outcome(False, wf.reason or "blocked", wall_follows)
+        seq.add(wf.points)
+        if wf.left and float(np.hypot(*(seq.q - g))) <= 1e-9:  # the final approach reached it
+            return seq.outcome(True, "", wall_follows)
+        if not wf.left:
+            return seq.outcome(False, _lap_reason(world, seq, g, wf, params), wall_follows)
+        if seq.left == 0:
+            return seq.outcome(False, "max_steps", wall_follows)
+
+
+def _escape_by_wall(
+    world: WorldView,
+    q: np.ndarray,
+    goal: np.ndarray,
+    params: Params,
+    tuning: Tuning,
+    memory: EscapeState,
+) -> WallFollowResult:
+    """Wall-following from the stop ``q`` (Fig. 7), remembered in ``memory``."""
+    esc = memory.begin(q, float(np.hypot(*(q - goal))), world.clearance(q))
+    wf = None
+    for offset in (esc.offset, esc.fallback_offset):
         wf = follow_wall_known(
             world,
             q,
-            g,
-            step=step,
+            goal,
+            step=params.step,
             offset=offset,
-            leave_distance=best_stuck - step,
-            direction=last_direction if again else 0,
-            avoid=np.asarray(leave_points).reshape(-1, 2),
+            leave_below=esc.leave_below,
+            tuning=tuning,
+            direction=esc.direction,
+            avoid=memory.avoid,
         )
-        stops.append(q.copy())
-        last_direction = wf.direction
-        if wf.left and len(wf.points):
-            leave_points.append(wf.points[-1].copy())
-        wall_follows += 1
-        if len(wf.points) == 0 and not wf.left:
-            return ApfOutcome(np.vstack(chunks), False, wf.reason or "blocked", wall_follows, used)
-        take = wf.points[: max(budget - used, 0)]
-        chunks.append(take)
-        used += len(take)
-        q = take[-1].copy() if len(take) else q
-        if wf.left and float(np.hypot(*(q - g))) <= 1e-9:  # final approach reached it
-            return ApfOutcome(np.vstack(chunks), True, "", wall_follows, used)
-        if not wf.left:
-            reason = wf.reason if used < budget else "max_steps"
-            if reason == "wall_lap" and _stuck_reason(world, q, g, LOCAL_MINIMUM, params.rho0) == (
-                "non_reachable_target"
-            ):
-                # the goal sits inside an obstacle's repulsion yet farther than d_ob
-                # from it: eqs. (19)-(20) do not switch that repulsion off
-                reason = "non_reachable_target"
-            return ApfOutcome(np.vstack(chunks), False, reason, wall_follows, used)
-        if used >= budget:
-            return ApfOutcome(np.vstack(chunks), False, "max_steps", wall_follows, used)
+        if wf.reason != "blocked":
+            break
+    memory.chose(esc, wf.direction, "shorter")
+    if wf.left and len(wf.points):
+        memory.left_at(wf.points[-1])
+    return wf
+
+
+def _lap_reason(
+    world: WorldView, seq: _PointSequence, g: np.ndarray, wf: WallFollowResult, params: Params
+) -> str:
+    """Why a wall-follow that did not leave ended the plan."""
+    if seq.left == 0:
+        return "max_steps"
+    if wf.reason == "wall_lap" and (
+        stuck_reason(world, seq.q, g, StepStatus.LOCAL_MINIMUM, params.rho0)
+        == "non_reachable_target"
+    ):
+        # the goal sits inside an obstacle's repulsion yet farther than d_ob
+        # from it: eqs. (19)-(20) do not switch that repulsion off
+        return "non_reachable_target"
+    return wf.reason

@@ -1,4 +1,4 @@
-"""Bidirectional improved APF + RS (paper Section 5.2).
+"""Bidirectional improved APF + RS (paper Section 5.2, Figs. 25-26).
 
 Plan start->goal and goal->start with the improved APF, shorten both with
 regression search, and keep the shorter (the reverse plan is turned round, so
@@ -19,8 +19,8 @@ from apf_mujoco.planning.geometry import polyline_length
 
 
 @dataclass(frozen=True)
-class Directed:
-    """One direction's result: APF points, RS path, success and reason."""
+class OneWayPlan:
+    """The plan of one direction: APF points, the path to drive, success and reason."""
 
     apf_path: np.ndarray
     path: np.ndarray
@@ -29,7 +29,7 @@ class Directed:
     wall_follows: int = 0
 
 
-def pick_shorter(forward: Directed, backward: Directed) -> tuple[Directed, str]:
+def pick_shorter(forward: OneWayPlan, backward: OneWayPlan) -> tuple[OneWayPlan, str]:
     """The better of the two plans (a success beats a failure; then the shorter
     RS path), with ``"forward"`` or ``"backward"`` naming the one kept. The
     backward plan is returned reversed so it runs start->goal. When both fail
@@ -47,7 +47,7 @@ def pick_shorter(forward: Directed, backward: Directed) -> tuple[Directed, str]:
     return forward, "forward"
 
 
-def bidirectional(plan_one: Callable[[np.ndarray, np.ndarray], Directed], start, goal):
+def bidirectional(plan_one: Callable[[np.ndarray, np.ndarray], OneWayPlan], start, goal):
     """Run ``plan_one`` both ways and keep the better (see :func:`pick_shorter`)."""
     s = np.asarray(start, dtype=float)
     g = np.asarray(goal, dtype=float)

@@ -1,4 +1,4 @@
-"""Force fields of the traditional and the improved APF (paper Section 2 and 4.1).
+"""Force fields of the traditional and the improved APF (paper Sections 3.1-3.2).
 
 One function per equation, compiled with numba so that the APF stepping loop
 (:mod:`apf_mujoco.planning.apf`) can call them without Python overhead; they are plain
@@ -63,7 +63,7 @@ def improved_attractive_force(qx, qy, gx, gy, k, d):
 
 @njit(cache=True)
 def repulsive_magnitude(rho, eta, rho0):
-    """Traditional repulsion magnitude, eqs. (9)-(11) (Khatib).
+    """Traditional repulsion magnitude, eqs. (6)-(8) (Khatib).
 
     ``|F_rep| = eta (1/rho - 1/rho0) / rho^2`` for ``rho <= rho0``, else 0;
     the force points from the obstacle's closest point towards the robot.
@@ -124,7 +124,7 @@ def net_force(
     ``features`` is the per-obstacle ``[rho, nx, ny, kind]`` table of
     :func:`apf_mujoco.planning.geometry.obstacle_features`; ``goal_clearances`` the
     goal's clearance per obstacle; ``sides`` the tangent side memory (updated in
-    place). ``improved=False`` gives the traditional APF (eqs. (4), (10), (12));
+    place). ``improved=False`` gives the traditional APF (eqs. (4), (8), (12));
     ``improved=True`` the improved one (eqs. (16), (20) and Figs. 5-6).
     """
     if improved:

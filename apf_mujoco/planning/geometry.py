@@ -7,25 +7,28 @@ to the obstacle minus ``r`` (negative inside an obstacle). Paper quantities
 ``rho`` (eq. (6)), ``rho0``, ``d_ob`` and ``D0`` are measured this way, so a
 clearance of ``D0`` means the robot's rim keeps ``D0`` from the obstacle.
 
-The world view is packed into a few flat arrays so that the per-step hot path
-(closest obstacle point for every obstacle, eqs. (6)-(12)) runs as compiled
-loops (numba) without Python overhead:
+The world view is packed into one :class:`KernelWorld` (a named tuple of flat
+arrays and scalars) so that the per-step hot path (closest obstacle point for
+every obstacle, eqs. (6)-(10)) runs as compiled loops (numba) without Python
+overhead:
 
 ``boxes``   (nb, 6) ``[cx, cy, hx, hy, cos(yaw), sin(yaw)]`` (half sizes)
 ``circles`` (nc, 3) ``[cx, cy, R]``
 ``points``  (np, 2) sensed obstacle points (rangefinder hits), with
 ``groups``  (np,) an obstacle id per point (hits of one contiguous run of rays)
-``bounds``  (4,) ``[W, H, border, r]`` -- world size, 1.0 when the world border
-            is a wall the planner knows, and the robot radius.
+``width``, ``height``, ``border``  the world rectangle, and whether its border
+            is a wall the planner knows
+``radius``  the robot radius (obstacles are grown by it: C-space)
 
 Obstacle indices used throughout the planner: boxes ``0..nb-1``, circles
 ``nb..nb+nc-1``, the four border walls (west, east, south, north) next, then
-one per point group.
+one per point group; ``n_obstacles`` of them in all.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -81,13 +84,49 @@ def _circle_feature(qx, qy, cx, cy, R):
     return h - R, dx / h, dy / h
 
 
-def n_obstacles(boxes: np.ndarray, circles: np.ndarray, n_groups: int) -> int:
-    """Number of obstacle indices (boxes, circles, 4 border walls, point groups)."""
-    return boxes.shape[0] + circles.shape[0] + 4 + n_groups
+class KernelWorld(NamedTuple):
+    """What the compiled kernels know of the world (see the module docstring)."""
+
+    boxes: np.ndarray
+    circles: np.ndarray
+    points: np.ndarray
+    groups: np.ndarray
+    n_groups: int
+    width: float
+    height: float
+    border: bool
+    radius: float
+    n_obstacles: int
+
+
+def kernel_world(
+    boxes: np.ndarray,
+    circles: np.ndarray,
+    points: np.ndarray,
+    groups: np.ndarray,
+    size: tuple[float, float],
+    border: bool,
+    radius: float,
+) -> KernelWorld:
+    """Pack the arrays of a world view; ``n_obstacles`` counts boxes, circles,
+    the four border walls and the point groups."""
+    n_groups = int(groups.max()) + 1 if len(groups) else 0
+    return KernelWorld(
+        boxes,
+        circles,
+        points,
+        groups,
+        n_groups,
+        float(size[0]),
+        float(size[1]),
+        bool(border),
+        float(radius),
+        boxes.shape[0] + circles.shape[0] + 4 + n_groups,
+    )
 
 
 @njit(cache=True)
-def obstacle_features(qx, qy, boxes, circles, points, groups, n_groups, bounds, out):
+def obstacle_features(qx, qy, w, out):
     """Fill ``out`` (n_obstacles, 4) with ``[clearance, nx, ny, kind]`` per obstacle.
 
     ``clearance`` is the C-space distance rho of eq. (6) from ``q`` to that
@@ -95,7 +134,12 @@ def obstacle_features(qx, qy, boxes, circles, points, groups, n_groups, bounds, 
     (the direction of the repulsive force, eq. (10)). Border walls and point
     groups that do not exist get clearance ``inf``.
     """
-    r = bounds[3]
+    boxes = w.boxes
+    circles = w.circles
+    points = w.points
+    groups = w.groups
+    n_groups = w.n_groups
+    r = w.radius
     nb = boxes.shape[0]
     nc = circles.shape[0]
     k = 0
@@ -113,9 +157,9 @@ def obstacle_features(qx, qy, boxes, circles, points, groups, n_groups, bounds, 
         out[k, 2] = ny
         out[k, 3] = ROUND
         k += 1
-    W = bounds[0]
-    H = bounds[1]
-    walls_on = bounds[2] > 0.5
+    W = w.width
+    H = w.height
+    walls_on = w.border
     # west, east, south, north
     wd = (qx, W - qx, qy, H - qy)
     wn = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
@@ -142,10 +186,16 @@ def obstacle_features(qx, qy, boxes, circles, points, groups, n_groups, bounds, 
             if h > 1e-12:
                 out[g, 1] = dx / h
                 out[g, 2] = dy / h
-    if points.shape[0] == 0:
-        return
-    # A sensed point is a face when the outline seen around it continues on both
-    # sides along the tangent; otherwise it is an end of what was seen (a corner).
+    if points.shape[0] > 0:
+        _mark_sensed_faces(points, groups, n_groups, nearest, k, out)
+
+
+@njit(cache=True)
+def _mark_sensed_faces(points, groups, n_groups, nearest, k, out):
+    """A sensed point is a face when the outline seen around it continues on both
+    sides along the tangent; otherwise it is an end of what was seen (a corner).
+    ``nearest[g]`` is the point of group ``g`` nearest the robot, ``out[k + g]``
+    its feature row."""
     before = np.zeros(n_groups, dtype=np.bool_)
     after = np.zeros(n_groups, dtype=np.bool_)
     for p in range(points.shape[0]):
@@ -166,9 +216,12 @@ def obstacle_features(qx, qy, boxes, circles, points, groups, n_groups, bounds, 
 
 
 @njit(cache=True)
-def clearance(qx, qy, boxes, circles, points, bounds):
+def clearance(qx, qy, w):
     """C-space clearance of point ``q``: min over all obstacles (negative inside)."""
-    r = bounds[3]
+    boxes = w.boxes
+    circles = w.circles
+    points = w.points
+    r = w.radius
     best = np.inf
     for i in range(boxes.shape[0]):
         d, _, _, _ = _box_feature(qx, qy, boxes[i])
@@ -180,8 +233,8 @@ def clearance(qx, qy, boxes, circles, points, bounds):
         dx = qx - points[p, 0]
         dy = qy - points[p, 1]
         best = min(best, math.sqrt(dx * dx + dy * dy))
-    if bounds[2] > 0.5:
-        best = min(best, qx, bounds[0] - qx, qy, bounds[1] - qy)
+    if w.border:
+        best = min(best, qx, w.width - qx, qy, w.height - qy)
     return best - r
 
 
@@ -247,14 +300,17 @@ def _segment_box_distance(ax, ay, bx, by, b):
 
 
 @njit(cache=True)
-def segment_clearance(ax, ay, bx, by, boxes, circles, points, bounds):
+def segment_clearance(ax, ay, bx, by, w):
     """C-space clearance of the segment AB: the least clearance of any of its points.
 
-    This is the feasibility test of regression search (Section 4.3): a shortcut
+    This is the feasibility test of regression search (Section 3.4): a shortcut
     is feasible when this is >= D0. A value <= 0 means the segment enters or
     crosses a C-space obstacle.
     """
-    r = bounds[3]
+    boxes = w.boxes
+    circles = w.circles
+    points = w.points
+    r = w.radius
     best = np.inf
     for i in range(boxes.shape[0]):
         best = min(best, _segment_box_distance(ax, ay, bx, by, boxes[i]))
@@ -263,32 +319,30 @@ def segment_clearance(ax, ay, bx, by, boxes, circles, points, bounds):
         best = min(best, d)
     for p in range(points.shape[0]):
         best = min(best, _point_segment_distance(points[p, 0], points[p, 1], ax, ay, bx, by))
-    if bounds[2] > 0.5:
+    if w.border:
         # the free region of the border is convex: the minimum is at an endpoint
-        W = bounds[0]
-        H = bounds[1]
+        W = w.width
+        H = w.height
         best = min(best, ax, W - ax, ay, H - ay, bx, W - bx, by, H - by)
     return best - r
 
 
 @njit(cache=True)
-def path_clearances(path, boxes, circles, points, bounds):
+def path_clearances(path, w):
     """Clearance of every segment of a polyline ``path`` (n, 2) -> (n-1,)."""
     n = path.shape[0]
     out = np.empty(max(n - 1, 0))
     for i in range(n - 1):
-        out[i] = segment_clearance(
-            path[i, 0], path[i, 1], path[i + 1, 0], path[i + 1, 1], boxes, circles, points, bounds
-        )
+        out[i] = segment_clearance(path[i, 0], path[i, 1], path[i + 1, 0], path[i + 1, 1], w)
     return out
 
 
 @njit(cache=True)
-def point_clearances(pts, boxes, circles, points, bounds):
+def point_clearances(pts, w):
     """Clearance of each point of ``pts`` (n, 2) -> (n,)."""
     out = np.empty(pts.shape[0])
     for i in range(pts.shape[0]):
-        out[i] = clearance(pts[i, 0], pts[i, 1], boxes, circles, points, bounds)
+        out[i] = clearance(pts[i, 0], pts[i, 1], w)
     return out
 
 

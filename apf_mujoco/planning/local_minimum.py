@@ -1,73 +1,77 @@
-"""Detecting local minima and oscillation of the APF (paper eqs. (13)-(14)).
+"""Detecting local minima and oscillation of the APF (paper Section 3.1, eqs. (13)-(14)).
 
-Eq. (13): the robot is at a local minimum when the net force vanishes,
-``|F| <= eps``. Eq. (14): it oscillates when it keeps returning to where it
-was, which with a fixed step shows as a small net displacement over the last
-steps. We add a third test the paper describes in words ("no progress"): the
-best distance to the goal has not improved for a long run of steps, which
-catches slow limit cycles that neither of the first two sees.
+The paper tests the potential and the force: eq. (13) ``|U(q)| <= eps`` and
+eq. (14) ``|F(q)| <= eps``. We use eq. (14) (:func:`is_local_minimum`): the
+potential's value has no absolute zero to compare with. The paper also names
+the oscillation of the robot near a minimum as a failure to detect; with a
+fixed step this shows as a small net displacement over the last steps
+(:func:`is_oscillating`, our form of that test). A third test is ours
+(:func:`lacks_progress`): the best distance to the goal has not improved for a
+long run of steps, which catches slow limit cycles neither of the first two
+sees. Their thresholds are fields of :class:`~apf_mujoco.planning.scenario.Tuning`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 from numba import njit
 
-# Stuck states returned by the APF stepping loop.
-MOVING = -1
-REACHED = 0
-LOCAL_MINIMUM = 1
-OSCILLATION = 2
-NO_PROGRESS = 3
-BLOCKED = 4  # the next step would enter or cross a C-space obstacle
-MAX_STEPS = 5
-
-STATUS_NAMES = {
-    REACHED: "reached",
-    LOCAL_MINIMUM: "local_minimum",
-    OSCILLATION: "oscillation",
-    NO_PROGRESS: "no_progress",
-    BLOCKED: "blocked",
-    MAX_STEPS: "max_steps",
-}
+from apf_mujoco.planning.scenario import Tuning
 
 
-@dataclass(frozen=True)
-class StuckCriteria:
-    """Thresholds of the three stuck tests (documented defaults).
+class StepStatus(IntEnum):
+    """How a run of APF steps ended (:func:`apf_mujoco.planning.apf.apf_steps`)."""
 
-    ``eps``: force magnitude of eq. (13). ``osc_window``/``osc_fraction``: eq.
-    (14) as "net displacement over the last ``osc_window`` steps is below
-    ``osc_fraction`` of the distance those steps could cover".
-    ``progress_window``/``progress_min``: no-progress test, in steps and metres.
-    """
+    REACHED = 0
+    LOCAL_MINIMUM = 1
+    OSCILLATION = 2
+    NO_PROGRESS = 3
+    #: The next step would enter or cross a C-space obstacle.
+    BLOCKED = 4
+    #: The step budget (the output buffer) ran out.
+    MAX_STEPS = 5
 
-    eps: float = 1e-3
-    osc_window: int = 12
-    osc_fraction: float = 0.25
-    progress_window: int = 60
-    progress_min: float = 0.1
+    @property
+    def reason(self) -> str:
+        """The failure reason of a result record (``local_minimum``, ``max_steps``...)."""
+        return self.name.lower()
 
-    def as_array(self) -> np.ndarray:
-        return np.array(
-            [self.eps, self.osc_window, self.osc_fraction, self.progress_window, self.progress_min],
-            dtype=np.float64,
-        )
+
+#: Statuses the improved planner escapes by wall-following.
+STUCK = frozenset(
+    {StepStatus.LOCAL_MINIMUM, StepStatus.OSCILLATION, StepStatus.NO_PROGRESS, StepStatus.BLOCKED}
+)
+
+
+def stuck_criteria(tuning: Tuning) -> np.ndarray:
+    """The stuck-test thresholds in the order the compiled stepping loop reads them:
+    ``[force_eps, oscillation_window, oscillation_fraction, progress_window, progress_min]``."""
+    return np.array(
+        [
+            tuning.force_eps,
+            tuning.oscillation_window,
+            tuning.oscillation_fraction,
+            tuning.progress_window,
+            tuning.progress_min,
+        ],
+        dtype=np.float64,
+    )
 
 
 @njit(cache=True)
 def is_local_minimum(fx, fy, eps):
-    """Eq. (13): the net force is (numerically) zero."""
+    """Eq. (14): the net force is (numerically) zero, ``|F| <= eps``."""
     f = math.sqrt(fx * fx + fy * fy)
     return not (f > eps)  # also true for NaN
 
 
 @njit(cache=True)
 def is_oscillating(path, n, window, fraction, step):
-    """Eq. (14): over the last ``window`` steps the robot went (almost) nowhere."""
+    """Oscillation: over the last ``window`` steps the robot went (almost) nowhere --
+    less than ``fraction`` of the ``window * step`` those steps could cover."""
     w = int(window)
     if n <= w:
         return False
@@ -78,7 +82,7 @@ def is_oscillating(path, n, window, fraction, step):
 
 @njit(cache=True)
 def lacks_progress(best_dist_at, n, window, min_gain):
-    """No-progress test: the best goal distance of ``window`` steps ago is not
+    """No-progress test (ours): the best goal distance of ``window`` steps ago is not
     beaten by ``min_gain`` now. ``best_dist_at[i]`` is the best distance after step i."""
     w = int(window)
     if n <= w:

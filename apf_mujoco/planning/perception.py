@@ -1,4 +1,4 @@
-"""Perception: rangefinder readings -> obstacle evidence in the world frame (Section 3.3).
+"""Perception: rangefinder readings -> obstacle evidence in the world frame (Sections 3.3, 4.6).
 
 A :class:`Scan` is one reading of the ring of rangefinders: the ray origin
 (the robot centre), the ray directions (world frame, in ring order) and the
@@ -9,7 +9,7 @@ distances, ``inf`` where a ray hits nothing within range. From it we get
   as one obstacle for the repulsion;
 * the **visible sides** of the run in front of the robot (:func:`visible_sides`):
   where the obstacle's outline ends within range -- what the improved
-  wall-following rules (a)-(d) of Section 4.4 need;
+  wall-following rules (a)-(d) of Section 3.3 need;
 * a memory of what was seen (:class:`ObstacleMemory`) for unknown worlds,
   cleared wherever a later ray passes through, so moving obstacles leave no
   ghosts.
@@ -211,19 +211,61 @@ class ObstacleMemory:
         self._arr = None
 
     def groups(self, link: float = 0.3) -> np.ndarray:
-        """Obstacle id per remembered point: connected components at distance ``link``."""
+        """Obstacle id per remembered point: connected components at distance ``link``.
+
+        Two points are linked when ``dx*dx + dy*dy <= link*link``; components are
+        numbered 0, 1, ... in the order of their lowest point index (the labelling
+        of ``scipy.sparse.csgraph.connected_components``, which this replaced).
+        """
         pts = self.points
         if len(pts) == 0:
             return np.zeros(0, dtype=np.int64)
-        from scipy.sparse.csgraph import connected_components
-        from scipy.spatial import cKDTree
+        i, j = _linked_pairs(pts, link)
+        return _component_labels(len(pts), i, j)
 
-        pairs = cKDTree(pts).query_pairs(link, output_type="ndarray")
-        from scipy.sparse import coo_matrix
 
-        m = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(pts),) * 2)
-        _, labels = connected_components(m, directed=False)
-        return labels.astype(np.int64)
+def _linked_pairs(pts: np.ndarray, link: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs ``i < j`` with squared distance at most ``link**2``.
+
+    Shapely's STRtree proposes the points in a square a little larger than
+    ``2 link`` around each point (an envelope query: any GEOS version, no
+    rounded square roots); the exact test is the squared distance.
+    """
+    import shapely
+
+    tree = shapely.STRtree(shapely.points(pts))
+    r = link * (1.0 + 1e-9)
+    x, y = pts[:, 0], pts[:, 1]
+    i, j = tree.query(shapely.box(x - r, y - r, x + r, y + r))
+    keep = i < j
+    i, j = i[keep], j[keep]
+    d = pts[i] - pts[j]
+    close = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= link * link
+    return i[close], j[close]
+
+
+def _component_labels(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Connected components of the graph on ``n`` nodes with edges ``(i, j)``.
+
+    A union-find in rounds: every edge joining two trees hooks the root with the
+    higher index under the lower one, then paths are compressed until each node
+    points at its root. Roots only ever move to lower indices, so a component's
+    root is its lowest index, and the components are numbered in that order.
+    """
+    parent = np.arange(n, dtype=np.int64)
+    while True:
+        ri, rj = parent[i], parent[j]
+        join = ri != rj
+        if not join.any():
+            break
+        np.minimum.at(parent, np.maximum(ri[join], rj[join]), np.minimum(ri[join], rj[join]))
+        while True:
+            up = parent[parent]
+            if np.array_equal(up, parent):
+                break
+            parent = up
+    _, labels = np.unique(parent, return_inverse=True)
+    return labels.astype(np.int64).reshape(n)
 
 
 def simulate_scan(

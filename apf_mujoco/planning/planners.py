@@ -2,8 +2,8 @@
 
 =========================  ==================================================
 ``apf``                    traditional APF (Khatib), no escape: the baseline
-``improved-apf``           improved fields + wall-following (Section 4.1-4.2)
-``improved-apf-rs``        improved APF + regression search (default, 4.3)
+``improved-apf``           improved fields + wall-following (Sections 3.2-3.3)
+``improved-apf-rs``        improved APF + regression search (default, 3.4)
 ``bidirectional-apf-rs``   both directions, keep the shorter (Section 5.2)
 =========================  ==================================================
 
@@ -15,18 +15,19 @@ once when it does not (the traditional baseline does not look).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from apf_mujoco.planning.apf import apf_point_sequence
-from apf_mujoco.planning.bidirectional import Directed, bidirectional
-from apf_mujoco.planning.geometry import path_clearances, polyline_length
+from apf_mujoco.planning.bidirectional import OneWayPlan, bidirectional
+from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.regression_search import regression_search
-from apf_mujoco.planning.scenario import Case, Params, Scenario
+from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
 from apf_mujoco.planning.world import WorldView
 
 PLANNERS: tuple[str, ...] = ("apf", "improved-apf", "improved-apf-rs", "bidirectional-apf-rs")
@@ -43,7 +44,8 @@ class PlanResult:
 
     ``path`` is the path to drive (the RS path for ``*-rs`` planners, otherwise
     the APF points); ``apf_path`` the improved/traditional APF point sequence it
-    came from. ``plan_time_ms`` is the wall time of this call.
+    came from. ``plan_time_ms`` is the wall time of this call. ``direction`` is
+    ``"backward"`` when the bidirectional planner kept the goal->start plan.
     """
 
     planner: str
@@ -54,7 +56,6 @@ class PlanResult:
     plan_time_ms: float
     wall_follows: int = 0
     direction: str = "forward"
-    extras: dict = field(default_factory=dict)
 
     @property
     def path_length(self) -> float:
@@ -68,11 +69,11 @@ class PlanResult:
         """Least C-space clearance along the returned path."""
         if len(self.path) < 2:
             return world.clearance(self.path[0]) if len(self.path) else float("nan")
-        return float(path_clearances(np.ascontiguousarray(self.path), *world.arrays).min())
+        return float(world.path_clearances(self.path).min())
 
 
-def check_point(name: str, p: Sequence[float], world: WorldView) -> np.ndarray:
-    """``p`` as a finite (x, y) inside the world and outside every known obstacle."""
+def finite_point(name: str, p: Sequence[float]) -> np.ndarray:
+    """``p`` as a finite (x, y) array, or :class:`PlannerError` naming ``name``."""
     try:
         a = np.asarray(p, dtype=np.float64)
     except (TypeError, ValueError):
@@ -81,6 +82,12 @@ def check_point(name: str, p: Sequence[float], world: WorldView) -> np.ndarray:
         raise PlannerError(f"{name}: expected (x, y), got shape {a.shape}")
     if not np.isfinite(a).all():
         raise PlannerError(f"{name}: not finite: ({a[0]}, {a[1]})")
+    return a
+
+
+def check_point(name: str, p: Sequence[float], world: WorldView) -> np.ndarray:
+    """``p`` as a finite (x, y) inside the world and outside every known obstacle."""
+    a = finite_point(name, p)
     W, H = world.size
     if world.border and not (0.0 <= a[0] <= W and 0.0 <= a[1] <= H):
         raise PlannerError(
@@ -110,10 +117,22 @@ def check_planner(name: str) -> str:
     return name
 
 
-def _one_way(world: WorldView, params: Params, rs: bool, start, goal) -> Directed:
-    out = apf_point_sequence(world, start, goal, params, improved=True, escape=True)
+def _one_way(world: WorldView, params: Params, tuning: Tuning, rs: bool, start, goal) -> OneWayPlan:
+    out = apf_point_sequence(world, start, goal, params, improved=True, escape=True, tuning=tuning)
     path = regression_search(out.points, world, params.D0) if rs else out.points
-    return Directed(out.points, path, out.success, out.reason, out.wall_follows)
+    return OneWayPlan(out.points, path, out.success, out.reason, out.wall_follows)
+
+
+def _plan_one_way(world, s, g, params, tuning, planner) -> tuple[OneWayPlan, str]:
+    """The plan of ``planner`` from ``s`` to ``g`` and which direction it kept."""
+    if planner == "apf":
+        out = apf_point_sequence(world, s, g, params, improved=False, escape=False, tuning=tuning)
+        return OneWayPlan(out.points, out.points, out.success, out.reason, 0), "forward"
+    if world.has_geometry and not world.connected(s, g):
+        return OneWayPlan(s[None], s[None], False, "unreachable"), "forward"
+    if planner == "bidirectional-apf-rs":
+        return bidirectional(lambda a, b: _one_way(world, params, tuning, True, a, b), s, g)
+    return _one_way(world, params, tuning, planner == "improved-apf-rs", s, g), "forward"
 
 
 def plan(
@@ -122,34 +141,33 @@ def plan(
     goal: Sequence[float],
     params: Params,
     planner: str = DEFAULT_PLANNER,
+    tuning: Tuning | None = None,
 ) -> PlanResult:
-    """Plan a path from ``start`` to ``goal`` in ``world`` with the named planner."""
+    """Plan a path from ``start`` to ``goal`` in ``world`` with the named planner.
+
+    ``tuning`` (default :class:`~apf_mujoco.planning.scenario.Tuning`) holds
+    the constants the paper leaves open.
+    """
     check_planner(planner)
     check_params(params)
+    if tuning is not None and not isinstance(tuning, Tuning):
+        raise PlannerError(f"tuning: expected a Tuning, got {type(tuning).__name__}")
     s = check_point("start", start, world)
     g = check_point("goal", goal, world)
     t0 = time.perf_counter()
-    if planner == "apf":
-        out = apf_point_sequence(world, s, g, params, improved=False, escape=False)
-        res = (out.points, out.points, out.success, out.reason, out.wall_follows, "forward")
-    elif world.has_geometry and not world.connected(s, g):
-        res = (s[None], s[None], False, "unreachable", 0, "forward")
-    elif planner == "bidirectional-apf-rs":
-        best, which = bidirectional(lambda a, b: _one_way(world, params, True, a, b), s, g)
-        res = (best.path, best.apf_path, best.success, best.reason, best.wall_follows, which)
-    else:
-        one = _one_way(world, params, planner == "improved-apf-rs", s, g)
-        res = (one.path, one.apf_path, one.success, one.reason, one.wall_follows, "forward")
+    one, which = _plan_one_way(world, s, g, params, tuning or Tuning(), planner)
     ms = (time.perf_counter() - t0) * 1e3
-    path, apf_path, ok, reason, wf, which = res
-    return PlanResult(planner, ok, reason, path, apf_path, ms, wf, which)
+    return PlanResult(
+        planner, one.success, one.reason, one.path, one.apf_path, ms, one.wall_follows, which
+    )
 
 
+@functools.cache
 def warm_up() -> None:
-    """Load the compiled kernels (numba) once, so the first timed plan is not
+    """Load the compiled kernels (numba) once -- the one-shot planners' and the
+    sensed-world ones of the replanner -- so that the first timed plan is not
     charged with it. Cheap after the first run (the machine code is cached)."""
-    if _warm:
-        return
+    from apf_mujoco.planning.replanning import warm_up_sensed
     from apf_mujoco.planning.scenario import Box, Cylinder
 
     world = WorldView.from_shapes(
@@ -157,10 +175,7 @@ def warm_up() -> None:
     )
     for name in PLANNERS:
         plan(world, (1.0, 3.0), (5.0, 3.0), Params(), name)
-    _warm.append(True)
-
-
-_warm: list[bool] = []
+    warm_up_sensed()
 
 
 def plan_case(
@@ -171,7 +186,8 @@ def plan_case(
     goal: Sequence[float] | None = None,
     world: WorldView | None = None,
 ) -> PlanResult:
-    """Plan one case of a scenario from its a-priori world view."""
+    """Plan one case of a scenario from its a-priori world view, with the
+    scenario's parameters and tuning."""
     world = world or WorldView.for_case(scenario, case)
     return plan(
         world,
@@ -179,4 +195,5 @@ def plan_case(
         case.goal if goal is None else goal,
         scenario.params,
         planner,
+        scenario.tuning,
     )

@@ -1,8 +1,9 @@
-"""Regression search (RS): shortening the APF point sequence (paper Section 4.3).
+"""Regression search (RS): shortening the APF point sequence (Section 3.4, Fig. 9).
 
-The paper's steps 6-21, greedily: from the current anchor, connect to ever
-later APF points while the segment stays feasible -- it crosses no obstacle and
-keeps a C-space clearance of at least ``D0`` from every obstacle; the last
+The paper's algorithm (steps 6-21 of Section 3.4), greedily: from the current
+anchor, connect to ever later APF points while the segment stays feasible --
+it crosses no obstacle and keeps a C-space clearance of at least ``D0`` from
+every obstacle; the last
 feasible point becomes the next anchor, until the goal is an anchor. The
 segment from an anchor to the very next APF point is always kept, even when it
 is closer than ``D0`` to an obstacle (the APF itself went there safely), so RS
@@ -19,7 +20,7 @@ from apf_mujoco.planning.world import WorldView
 
 
 @njit(cache=True)
-def regression_search_indices(path, D0, boxes, circles, points, bounds):
+def regression_search_indices(path, D0, w):
     """Indices into ``path`` (n, 2) of the RS anchors, first 0 and last n-1."""
     n = path.shape[0]
     idx = np.empty(max(n, 1), dtype=np.int64)
@@ -29,16 +30,7 @@ def regression_search_indices(path, D0, boxes, circles, points, bounds):
     while a < n - 1:
         j = a + 1
         while j + 1 < n:
-            c = segment_clearance(
-                path[a, 0],
-                path[a, 1],
-                path[j + 1, 0],
-                path[j + 1, 1],
-                boxes,
-                circles,
-                points,
-                bounds,
-            )
+            c = segment_clearance(path[a, 0], path[a, 1], path[j + 1, 0], path[j + 1, 1], w)
             if c < D0:
                 break
             j += 1
@@ -53,4 +45,4 @@ def regression_search(path: np.ndarray, world: WorldView, D0: float) -> np.ndarr
     p = np.ascontiguousarray(path, dtype=np.float64)
     if len(p) < 2:
         return p.copy()
-    return p[regression_search_indices(p, float(D0), *world.arrays)]
+    return p[regression_search_indices(p, float(D0), world.kernel)]

@@ -1,43 +1,47 @@
 """Replanning every control step: moving targets, moving obstacles, local sensing
-(paper Sections 4.4-4.6).
+(paper Sections 4.4-4.6; the sensed wall-following of Section 3.3).
 
 :class:`Replanner` is the reactive form of the planner. Each control step it
 gets the robot position, the target's current position and (when the robot
-senses) a rangefinder :class:`~apf_mujoco.planning.perception.Scan`, builds the world
-view the case's knowledge level allows, and returns a fresh plan from the
+senses) a rangefinder :class:`~apf_mujoco.planning.perception.Scan`, builds the
+world view the case's knowledge level allows, and returns a fresh plan from the
 robot to the target:
 
 * **known**: every static obstacle and the moving ones at the current time;
 * **partial**: the static map plus the scan's hits that the map does not
   explain (moving obstacles are seen only this way);
 * **unknown**: only what the rangefinders have seen (remembered in an
-  :class:`~apf_mujoco.planning.perception.ObstacleMemory`, plus the current scan). The
-  view holds no obstacle geometry at all.
+  :class:`~apf_mujoco.planning.perception.ObstacleMemory`, plus the current
+  scan). The view holds no obstacle geometry at all.
 
-It keeps one piece of state across steps, the wall-following mode: once the
-APF is stuck at the robot's position, the robot follows the wall (known world:
-the shorter side, Fig. 7; partial/unknown: rules (a)-(d) of Section 4.4, from
+Across steps it keeps the wall-following mode and the same
+:class:`~apf_mujoco.planning.escape.EscapeState` the one-shot planner uses:
+once the APF is stuck at the robot's position (or the robot stalls for
+``tuning.stall_steps`` control steps), the robot follows the wall (known world:
+the shorter side, Fig. 7; partial/unknown: rules (a)-(d) of Section 3.3, from
 the scan and the moving tendency of the last five APF steps) until leaving is
-safe and brings it closer to the target than any earlier stop; back at an
-earlier stop, it keeps that stop's direction (no swinging between sides). While the APF
-is stuck further ahead, the plan leads to that point first.
+safe and brings it closer to the target than at any earlier stop; back at an
+earlier stop it keeps that stop's direction, and it never leaves again near an
+earlier leave point. While the APF is stuck further ahead, the plan leads to
+that point first.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from apf_mujoco.planning.apf import apf_point_sequence
+from apf_mujoco.planning.apf import ApfOutcome, apf_point_sequence
+from apf_mujoco.planning.escape import Escape, EscapeState
 from apf_mujoco.planning.perception import ObstacleMemory, Scan, scan_obstacles
-from apf_mujoco.planning.planners import PlannerError, PlanResult
+from apf_mujoco.planning.planners import PlannerError, PlanResult, finite_point
 from apf_mujoco.planning.regression_search import regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario
 from apf_mujoco.planning.wall_following import (
+    WallFollowResult,
     choose_side_sensed,
     follow_wall_known,
     follow_wall_sensed,
@@ -47,18 +51,17 @@ from apf_mujoco.planning.world import WorldView
 
 REPLANNERS = ("apf", "improved-apf", "improved-apf-rs")
 
-#: A stop within this distance (m) of an earlier one keeps that one's wall direction.
-REPEAT_STOP_RADIUS = 0.5
-
-#: Control steps without 0.1 m of progress towards the target that force wall-following.
-STALL_STEPS = 60
+#: In a partial world, a hit farther than this (m) from every mapped obstacle is unexplained.
+PARTIAL_MAP_TOLERANCE = 0.05
 
 
-@dataclass
+@dataclass(frozen=True)
 class WallMode:
+    """The wall being followed: the escape it began with, its direction and side rule."""
+
+    escape: Escape
     direction: int
     rule: str
-    best: float  # best distance to the target at any stop so far
 
 
 class Replanner:
@@ -76,16 +79,20 @@ class Replanner:
         self.case = case
         self.planner = planner
         self.params = scenario.params
+        self.tuning = scenario.tuning
         self.knowledge = case.knowledge
         self.static_view = WorldView.for_case(scenario, case)
         self.memory = ObstacleMemory() if case.knowledge == "unknown" else None
         self.rng = np.random.default_rng(seed)
+        self.escape = EscapeState(self.params, self.tuning)
         self.wall: WallMode | None = None
-        self.best_stop = math.inf
-        self.progress: deque[float] = deque(maxlen=STALL_STEPS)
-        self.rules_used: list[str] = []
-        self.stops: list[tuple[np.ndarray, int]] = []
+        self.progress: deque[float] = deque(maxlen=self.tuning.stall_steps)
         self.last_view: WorldView = self.static_view
+
+    @property
+    def rules_used(self) -> list[str]:
+        """The wall-following side rule of every escape so far ("shorter", "a"-"d")."""
+        return self.escape.rules
 
     # ----------------------------------------------------------------- views
     def view(self, t: float, scan: Scan | None) -> WorldView:
@@ -97,9 +104,8 @@ class Replanner:
         if self.knowledge == "partial":
             pts, groups = scan_obstacles(scan)
             if len(pts):  # keep only what the static map does not explain
-                unexplained = (
-                    self.static_view.clearances(pts) + self.static_view.robot_radius > 0.05
-                )
+                gap = self.static_view.clearances(pts) + self.static_view.robot_radius
+                unexplained = gap > PARTIAL_MAP_TOLERANCE
                 pts, groups = pts[unexplained], groups[unexplained]
             return self.static_view.with_points(pts, np.unique(groups, return_inverse=True)[1])
         assert self.memory is not None
@@ -110,45 +116,42 @@ class Replanner:
     def update(self, t: float, q, target, scan: Scan | None = None) -> PlanResult:
         """A new plan from ``q`` to ``target`` (both (x, y)) at time ``t``."""
         t0 = time.perf_counter()
-        qv = _finite_point("robot position", q)
-        g = _finite_point("target", target)
+        here = finite_point("robot position", q)
+        g = finite_point("target", target)
         view = self.view(t, scan)
         self.last_view = view
-        p = self.params
-        improved = self.planner != "apf"
-        dist = float(np.hypot(*(g - qv)))
-        self.progress.append(dist)
-        stalled = len(self.progress) == STALL_STEPS and self.progress[0] - min(self.progress) < 0.1
-
-        pieces = [qv[None]]
-        here = qv
-        if self.wall is None and improved:
+        dist = float(np.hypot(*(g - here)))
+        stalled = self._stalled(dist)
+        if self.wall is None:
             ahead = self._apf(view, here, g)
-            stuck_here = not ahead.success and np.hypot(*(ahead.points[-1] - here)) <= 2 * p.step
-            if not (stuck_here or stalled):
+            if self.planner == "apf" or not (self._stuck_here(ahead, here) or stalled):
                 return self._result(t0, ahead.points, ahead.success, ahead.reason, view)
-            # the APF is stuck where the robot is: wall-following starts here
-            self.best_stop = min(self.best_stop, dist)
-            self.wall = self._enter_wall(view, here, g, ahead.points, scan)
-            self.rules_used.append(self.wall.rule)
+            self.wall = self._enter_wall(view, here, g, dist, ahead.points, scan)
             self.progress.clear()
-        elif self.wall is None:  # traditional APF: no escape
-            ahead = self._apf(view, here, g)
-            return self._result(t0, ahead.points, ahead.success, ahead.reason, view)
-
         wf = self._follow(view, here, g)
         if not wf.left:
             pts = np.vstack([here[None], wf.points])
             return self._result(t0, pts, False, wf.reason or "wall_following", view)
-        if len(wf.points) <= 1:
-            self.wall = None  # the leave point is where the robot is
-        pieces.append(wf.points)
-        here = wf.points[-1] if len(wf.points) else here
-        rest = self._apf(view, here, g)
-        pieces.append(rest.points[1:])
-        return self._result(t0, np.vstack(pieces), rest.success, rest.reason, view)
+        if len(wf.points) <= 1:  # the leave point is where the robot is
+            self.escape.left_at(here)
+            self.wall = None
+        leave = wf.points[-1] if len(wf.points) else here
+        rest = self._apf(view, leave, g)
+        pts = np.vstack([here[None], wf.points, rest.points[1:]])
+        return self._result(t0, pts, rest.success, rest.reason, view)
 
-    def _apf(self, view: WorldView, q, g):
+    def _stalled(self, dist: float) -> bool:
+        """No ``tuning.progress_min`` of progress over the last ``tuning.stall_steps``."""
+        self.progress.append(dist)
+        full = len(self.progress) == self.tuning.stall_steps
+        return full and self.progress[0] - min(self.progress) < self.tuning.progress_min
+
+    def _stuck_here(self, ahead: ApfOutcome, here: np.ndarray) -> bool:
+        """The APF stops (without reaching) where the robot is."""
+        reach = self.tuning.stuck_here_steps * self.params.step
+        return not ahead.success and float(np.hypot(*(ahead.points[-1] - here))) <= reach
+
+    def _apf(self, view: WorldView, q, g) -> ApfOutcome:
         return apf_point_sequence(
             view,
             q,
@@ -156,57 +159,46 @@ class Replanner:
             self.params,
             improved=self.planner != "apf",
             escape=False,
+            tuning=self.tuning,
             max_steps=int(4 * sum(view.size) / self.params.step),
         )
 
     # --------------------------------------------------------------- helpers
-    def _enter_wall(self, view: WorldView, q, g, pts, scan) -> WallMode:
-        mode = self._choose_wall(view, q, g, pts, scan)
-        for stop, direction in self.stops:
-            if float(np.hypot(*(stop - q))) <= REPEAT_STOP_RADIUS:
-                # back where wall-following started before: keep circulating the
-                # same way, or the robot could swing between two sides for ever
-                mode = WallMode(direction, mode.rule, mode.best)
-                break
-        self.stops.append((np.asarray(q, dtype=float).copy(), mode.direction))
-        return mode
+    def _enter_wall(self, view: WorldView, q, g, dist: float, pts, scan) -> WallMode:
+        esc = self.escape.begin(q, dist, view.clearance(q))
+        direction, rule = self._choose_side(view, q, g, pts, scan)
+        if esc.direction:
+            # back where wall-following started before: keep circulating the
+            # same way, or the robot could swing between two sides for ever
+            direction = esc.direction
+        self.escape.chose(esc, direction, rule)
+        return WallMode(esc, direction, rule)
 
-    def _choose_wall(self, view: WorldView, q, g, pts, scan) -> WallMode:
+    def _choose_side(self, view: WorldView, q, g, pts, scan) -> tuple[int, str]:
         if self.knowledge == "known" or scan is None:
-            side = shorter_side(view, q, g, self.params.D0)
-            return WallMode(side, "shorter", self.best_stop)
+            return shorter_side(view, q, g, self.params.D0), "shorter"
         tail = pts[-6:] if len(pts) >= 6 else pts
         tendency = tail[-1] - tail[0]
         choice = choose_side_sensed(view, scan, q, g, tendency, self.rng)
-        return WallMode(choice.direction, choice.rule, self.best_stop)
+        return choice.direction, choice.rule
 
-    def _follow(self, view: WorldView, q, g):
+    def _follow(self, view: WorldView, q, g) -> WallFollowResult:
         assert self.wall is not None
-        p = self.params
-        leave = self.best_stop - p.step
-        # The wall is followed at clearance D0 whatever the robot's clearance now:
-        # a robot closer than that is steered back out (never spirals inwards).
-        for offset in (p.D0, 0.5 * p.D0):
+        esc = self.wall.escape
+        wf = None
+        for offset in (esc.offset, esc.fallback_offset):
+            kw = dict(
+                direction=self.wall.direction,
+                step=self.params.step,
+                offset=offset,
+                leave_below=esc.leave_below,
+                tuning=self.tuning,
+                avoid=self.escape.avoid,
+            )
             if self.wall.rule == "shorter":
-                wf = follow_wall_known(
-                    view,
-                    q,
-                    g,
-                    step=p.step,
-                    offset=offset,
-                    leave_distance=leave,
-                    direction=self.wall.direction,
-                )
+                wf = follow_wall_known(view, q, g, **kw)
             else:
-                wf = follow_wall_sensed(
-                    view,
-                    q,
-                    g,
-                    direction=self.wall.direction,
-                    step=p.step,
-                    offset=offset,
-                    leave_distance=leave,
-                )
+                wf = follow_wall_sensed(view, q, g, **kw)
             if wf.reason != "blocked":
                 break
         return wf
@@ -217,27 +209,15 @@ class Replanner:
         if self.planner == "improved-apf-rs" and len(pts) > 2:
             path = regression_search(pts, view, self.params.D0)
         ms = (time.perf_counter() - t0) * 1e3
-        extras = {
-            "mode": "wall" if self.wall else "apf",
-            "rule": self.wall.rule if self.wall else "",
-        }
-        return PlanResult(self.planner, success, reason, path, pts, ms, extras=extras)
+        return PlanResult(self.planner, success, reason, path, pts, ms)
 
 
-def _finite_point(name: str, p) -> np.ndarray:
-    a = np.asarray(p, dtype=float)
-    if a.shape != (2,) or not np.isfinite(a).all():
-        raise PlannerError(f"{name}: expected a finite (x, y), got {p!r}")
-    return a
+def warm_up_sensed() -> None:
+    """Compile the sensed-world kernels once (contour following, point features).
 
-
-def warm_up() -> None:
-    """Compile the sensed-world kernels once (contour following, point features)."""
-    if _warm:
-        return
+    Called by :func:`apf_mujoco.planning.planners.warm_up`, which runs it once."""
     from apf_mujoco.planning.perception import simulate_scan
     from apf_mujoco.planning.scenario import Box
-    from apf_mujoco.planning.wall_following import follow_wall_sensed
 
     scan = simulate_scan((2.0, 3.0), [Box((4.0, 3.0), (0.4, 3.0))], 3.0, 36)
     pts, groups = scan_obstacles(scan)
@@ -245,14 +225,17 @@ def warm_up() -> None:
         (8.0, 6.0), 0.2, boxes=(Box((1.0, 1.0), (0.5, 0.5)),), points=pts, groups=groups
     )
     follow_wall_sensed(
-        world, (3.3, 3.0), (6.0, 3.0), direction=1, step=0.1, offset=0.2, leave_distance=3.0
+        world, (3.3, 3.0), (6.0, 3.0), direction=1, step=0.1, offset=0.2, leave_below=3.0
     )
     apf_point_sequence(world, (3.3, 3.0), (6.0, 3.0), Params(), escape=False)
     regression_search(np.array([[3.3, 3.0], [3.3, 4.0], [4.0, 5.0]]), world, 0.2)
     memory = ObstacleMemory()
     memory.update(scan)
-    memory.groups()  # loads scipy's spatial index once
-    _warm.append(True)
+    memory.groups()
 
 
-_warm: list[bool] = []
+def warm_up() -> None:
+    """The same as :func:`apf_mujoco.planning.planners.warm_up` (kept for callers)."""
+    from apf_mujoco.planning.planners import warm_up as warm_up_all
+
+    warm_up_all()

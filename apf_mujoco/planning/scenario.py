@@ -42,6 +42,8 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Sensing",
+    "Tuning",
+    "TuningError",
     "load_scenario",
     "scenario_from_dict",
 ]
@@ -222,6 +224,93 @@ class Params:
     step: float = 0.1  # APF step length
 
 
+class TuningError(ValueError):
+    """A tuning value out of its range; the message names ``tuning.<field>``."""
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """The implementation's own constants: what the paper leaves open.
+
+    Table 1 (:class:`Params`) fixes the fields and RS; everything else a
+    planner needs to decide -- when it is stuck, how it follows and leaves a
+    wall, what it remembers of earlier escapes -- is here, with the values we
+    measured as good defaults. Set them in a scenario file's ``tuning:`` block,
+    or pass a :class:`Tuning` to :func:`~apf_mujoco.planning.planners.plan` and
+    the replanner. Lengths are metres unless the name says ``_steps`` (a
+    multiple of ``params.step``) or ``_fraction`` (of the wall clearance).
+    """
+
+    # Stuck tests (Section 3.1, eqs. (13)-(14) and our no-progress test).
+    #: Eq. (14): ``|F| <= force_eps`` is a local minimum.
+    force_eps: float = 1e-3
+    #: Oscillation: net displacement over this many steps ...
+    oscillation_window: int = 12
+    #: ... below this fraction of the distance those steps could cover.
+    oscillation_fraction: float = 0.25
+    #: No progress: the best goal distance of this many steps ago ...
+    progress_window: int = 60
+    #: ... is not beaten by this much (m).
+    progress_min: float = 0.1
+
+    # Wall-following (Sections 3.2-3.3).
+    #: Leaving needs the straight line to the goal free for this far (m); a goal
+    #: within it and in plain sight is approached straight (the final approach).
+    leave_lookahead: float = 1.0
+    #: The leave line keeps this fraction of the wall clearance.
+    leave_clearance_fraction: float = 0.5
+    #: A contour-following step (sensed worlds) keeps this fraction of the wall clearance.
+    contour_clearance_fraction: float = 0.25
+    #: Contour following counts a lap when back within ``lap_radius_steps`` of
+    #: its start after at least ``lap_min_steps`` steps.
+    lap_min_steps: int = 30
+    lap_radius_steps: float = 1.5
+    #: Most steps of one contour-following plan in a sensed world.
+    contour_max_steps: int = 400
+    #: A lapped known wall is retried this many times at half the clearance.
+    narrower_walls: int = 2
+
+    # The escape memory (:mod:`apf_mujoco.planning.escape`).
+    #: A stop within this many steps of an earlier one keeps that one's wall direction.
+    repeat_stop_steps: float = 3.0
+    #: The robot never leaves a wall again within this distance (m) of an earlier leave point.
+    avoid_radius: float = 0.3
+    #: Stuck closer to an obstacle than D0, the wall is followed at this
+    #: fraction of the clearance there ...
+    close_wall_fraction: float = 0.9
+    #: ... but never closer than this (m).
+    min_wall_offset: float = 0.02
+
+    # Replanning every control step (Sections 4.4-4.6).
+    #: Control steps without ``progress_min`` of progress that force wall-following.
+    stall_steps: int = 60
+    #: The APF counts as stuck where the robot is when it stops within this many steps.
+    stuck_here_steps: float = 2.0
+
+    #: Step budget of one plan, in world perimeters.
+    budget_perimeters: float = 25.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            name = f"tuning.{f.name}"
+            if f.type in ("int", int):
+                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                    raise TuningError(f"{name}: must be an integer >= 1, got {v!r}")
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise TuningError(f"{name}: must be a finite number, got {v!r}")
+            if v <= 0:
+                raise TuningError(f"{name}: must be > 0, got {v!r}")
+            if f.name.endswith("_fraction") and v > 1:
+                raise TuningError(f"{name}: must be a fraction in (0, 1], got {v!r}")
+            object.__setattr__(self, f.name, float(v))
+
+    def as_dict(self) -> dict[str, float | int]:
+        """Every value by name (for results files)."""
+        return dataclasses.asdict(self)
+
+
 @dataclass(frozen=True)
 class Sensing:
     """The robot's rangefinder ring."""
@@ -255,6 +344,7 @@ class Scenario:
     moving_obstacles: tuple[MovingObstacle, ...]
     cases: tuple[Case, ...]
     source: str = "<data>"
+    tuning: Tuning = Tuning()
 
     def case(self, name: str) -> Case:
         """The case called ``name``; :class:`ScenarioError` if there is none."""
@@ -440,6 +530,20 @@ class _Checker:
         data = self.mapping(value, "params", (), names)
         return Params(**{k: self.positive(v, f"params.{k}") for k, v in data.items()})
 
+    def tuning(self, value: object) -> Tuning:
+        if value is _MISSING:
+            return Tuning()
+        names = [f.name for f in dataclasses.fields(Tuning)]
+        data = self.mapping(value, "tuning", (), names)
+        for key, v in data.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise self.fail(f"tuning.{key}", f"must be a number, got {_describe(v)}")
+        try:
+            return Tuning(**data)
+        except TuningError as err:
+            field, _, problem = str(err).partition(": ")
+            raise self.fail(field, problem) from None
+
     def sensing(self, value: object) -> Sensing:
         if value is _MISSING:
             return Sensing()
@@ -577,7 +681,7 @@ class _Checker:
             data,
             "",
             ("format", "name", "world", "cases"),
-            ("robot", "params", "sensing", "obstacles", "moving_obstacles"),
+            ("robot", "params", "tuning", "sensing", "obstacles", "moving_obstacles"),
         )
         fmt = top["format"]
         if isinstance(fmt, bool) or not isinstance(fmt, int) or fmt != FORMAT_VERSION:
@@ -587,6 +691,7 @@ class _Checker:
         world_size = self.point(world["size"], "world.size", positive=True)
         robot = self.robot(self.section(top, "robot"))
         params = self.params(self.section(top, "params"))
+        tuning = self.tuning(self.section(top, "tuning"))
         sensing = self.sensing(self.section(top, "sensing"))
 
         raw_obstacles = self.section(top, "obstacles")
@@ -629,6 +734,7 @@ class _Checker:
             moving_obstacles=moving,
             cases=tuple(cases),
             source=self.source,
+            tuning=tuning,
         )
 
 

@@ -1,14 +1,16 @@
-"""Wall-following escape from local minima (paper Section 4.2, Fig. 7).
+"""Wall-following escape from local minima (paper Sections 3.2-3.3, Figs. 7-8).
 
 In a **known** world the robot, once stuck, follows the boundary of the
 blocking obstacle on its *shorter side*: the side with the shorter way round to
 where the straight line robot->goal leaves that obstacle. It follows the wall
 at a constant clearance (``offset``, by default ``D0``) and leaves as soon as
-leaving is *safe* (the straight line towards the goal is free for a look-ahead
-distance) and *makes progress* (the robot is closer to the goal than at every
-earlier stuck point). Obstacles closer together than ``2 * offset`` -- in
-particular touching ones such as a U made of three boxes -- are one wall here,
-because the wall is a boundary ring of the free space shrunk by ``offset``.
+leaving is *safe* (the straight line towards the goal is free for
+``tuning.leave_lookahead``) and *makes progress* (the robot is closer to the
+goal than at every earlier stuck point: ``leave_below``, kept by
+:class:`~apf_mujoco.planning.escape.EscapeState`). Obstacles closer together
+than ``2 * offset`` -- in particular touching ones such as a U made of three
+boxes -- are one wall here, because the wall is a boundary ring of the free
+space shrunk by ``offset``.
 
 A full lap without a leave point (reason ``wall_lap``) means the goal cannot be
 reached by going round this obstacle: the caller reports failure.
@@ -25,13 +27,9 @@ import shapely
 from numba import njit
 from shapely.geometry import LineString, MultiPolygon, Point
 
-from apf_mujoco.planning.geometry import (
-    n_obstacles,
-    obstacle_features,
-    path_clearances,
-    segment_clearance,
-)
+from apf_mujoco.planning.geometry import obstacle_features, segment_clearance
 from apf_mujoco.planning.perception import Scan, visible_sides
+from apf_mujoco.planning.scenario import Tuning
 from apf_mujoco.planning.world import WorldView
 
 
@@ -43,13 +41,6 @@ class WallFollowResult:
     left: bool
     direction: int  # +1 / -1 along the ring, 0 when no wall was found
     reason: str = ""
-
-
-#: How many times a lapped wall is retried at half the clearance.
-NARROWER_WALLS = 2
-
-#: Radius (m) around an earlier leave point where the robot may not leave the wall again.
-AVOID_RADIUS = 0.3
 
 
 def _rings(free) -> list[LineString]:
@@ -131,87 +122,91 @@ def follow_wall_known(
     *,
     step: float,
     offset: float,
-    leave_distance: float,
-    lookahead: float = 1.0,
+    leave_below: float,
+    tuning: Tuning | None = None,
     direction: int = 0,
     avoid: np.ndarray | None = None,
-    narrower: int = NARROWER_WALLS,
 ) -> WallFollowResult:
     """Follow the blocking wall from ``q`` until a safe, progressing leave point.
 
-    ``leave_distance``: the robot may leave only closer than this to the goal.
+    ``leave_below``: the robot may leave only closer than this to the goal.
     ``direction``: 0 chooses the shorter side; +1/-1 force a side (used to keep
     going the same way after a second stop at the same wall). ``avoid``: earlier
-    leave points; the robot never leaves again within ``AVOID_RADIUS`` of one
-    (after such a leave the APF fell back into a minimum), which rules out
+    leave points; the robot never leaves again within ``tuning.avoid_radius`` of
+    one (after such a leave the APF fell back into a minimum), which rules out
     cycles between the same stops. A lap without a way out is retried
-    ``narrower`` times at half the clearance: a wall closer in reaches into
-    passages narrower than ``2 * offset``.
+    ``tuning.narrower_walls`` times at half the clearance: a wall closer in
+    reaches into passages narrower than ``2 * offset``.
     """
-    for _ in range(narrower):
-        wf = _follow_ring(world, q, goal, step, offset, leave_distance, lookahead, direction, avoid)
+    tuning = tuning or Tuning()
+    for _ in range(tuning.narrower_walls):
+        wf = _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, avoid)
         if wf.left or wf.reason != "wall_lap" or offset < 0.04:
             return wf
         offset /= 2
-    return _follow_ring(world, q, goal, step, offset, leave_distance, lookahead, direction, avoid)
+    return _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, avoid)
 
 
-def _follow_ring(world, q, goal, step, offset, leave_distance, lookahead, direction, avoid):
-    """One walk along the ring at clearance ``offset`` (see :func:`follow_wall_known`)."""
-    free = world.free_space(offset)
-    rings = _rings(free)
-    if not rings:
-        return WallFollowResult(np.zeros((0, 2)), False, 0, "no_free_space")
-    ring = blocking_ring(rings, q, goal, reach=offset + 2 * step)
+def _ring_walk(
+    world: WorldView, ring: LineString, q: Sequence[float], step: float, direction: int
+) -> tuple[np.ndarray, bool]:
+    """Points every ``step`` once round ``ring`` from the point nearest ``q`` in
+    ``direction``, preceded by ``q``; cut after the first segment that enters an
+    obstacle. Returns the points and whether the walk is whole."""
     L = ring.length
-    pq = Point(q)
-    if direction == 0:
-        direction = choose_side(ring, q, goal)
-    s0 = float(ring.project(pq))
+    s0 = float(ring.project(Point(q)))
     n = max(2, math.ceil(L / step))
     s = (s0 + direction * step * np.arange(0, n + 1)) % L
     pts = _points_along(ring, s)
     # entering the wall from q must itself be safe
-    entry = np.vstack([np.asarray(q, dtype=float)[None], pts[:1]])
-    walk = np.ascontiguousarray(np.vstack([entry, pts[1:]]))
-    clear = path_clearances(walk, *world.arrays)
-    bad = np.flatnonzero(clear <= 0.0)
-    limit = len(walk) if len(bad) == 0 else int(bad[0]) + 1  # points usable: walk[:limit]
-    if limit < 2:
+    walk = np.vstack([np.asarray(q, dtype=float)[None], pts])
+    bad = np.flatnonzero(world.path_clearances(walk) <= 0.0)
+    if len(bad) == 0:
+        return walk, True
+    return walk[: int(bad[0]) + 1], False
+
+
+def _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, avoid):
+    """One walk along the ring at clearance ``offset`` (see :func:`follow_wall_known`)."""
+    rings = _rings(world.free_space(offset))
+    if not rings:
+        return WallFollowResult(np.zeros((0, 2)), False, 0, "no_free_space")
+    ring = blocking_ring(rings, q, goal, reach=offset + 2 * step)
+    if direction == 0:
+        direction = choose_side(ring, q, goal)
+    walk, whole = _ring_walk(world, ring, q, step, direction)
+    if len(walk) < 2:
         return WallFollowResult(np.zeros((0, 2)), False, direction, "blocked")
-    walk = walk[:limit]
     g = np.asarray(goal, dtype=float)
     delta = g - walk
     dist = np.hypot(delta[:, 0], delta[:, 1])
-    ok = dist < leave_distance
+    ok = dist < leave_below
     if avoid is not None and len(avoid):
         near = np.hypot(*(walk[:, None, :] - np.asarray(avoid)[None, :, :]).transpose(2, 0, 1))
-        ok &= near.min(axis=1) > AVOID_RADIUS
+        ok &= near.min(axis=1) > tuning.avoid_radius
     # Final approach: the goal itself within look-ahead and in plain sight. A goal
     # closer to an obstacle than ``offset`` is never on the wall's ring, and the
     # progress rule alone could then lap the wall for ever.
+    lookahead = tuning.leave_lookahead
     final = dist <= lookahead
     candidates = np.flatnonzero(ok | final)
-    candidates = candidates[candidates >= 1]
-    for i in candidates:
+    for i in candidates[candidates >= 1]:
         if final[i] and world.segment_clearance(walk[i], g) >= 0.0:
             k = max(1, math.ceil(dist[i] / step))
             approach = walk[i] + delta[i] * (np.arange(1, k + 1) / k)[:, None]
             return WallFollowResult(np.vstack([walk[1 : i + 1], approach]), True, direction)
         if not ok[i]:
             continue
-        look = min(lookahead, float(dist[i]))
         if dist[i] <= 1e-12:
             return WallFollowResult(walk[1 : i + 1], True, direction)
-        end = walk[i] + delta[i] * (look / dist[i])
-        if world.segment_clearance(walk[i], end) >= 0.5 * offset:
+        end = walk[i] + delta[i] * (min(lookahead, float(dist[i])) / dist[i])
+        if world.segment_clearance(walk[i], end) >= tuning.leave_clearance_fraction * offset:
             return WallFollowResult(walk[1 : i + 1], True, direction)
-    reason = "wall_lap" if limit == len(walk) and len(bad) == 0 else "blocked"
-    return WallFollowResult(walk[1:], False, direction, reason)
+    return WallFollowResult(walk[1:], False, direction, "wall_lap" if whole else "blocked")
 
 
 # ---------------------------------------------------------------------------
-# Sensed worlds: contour following and the four side rules (Section 4.4)
+# Sensed worlds: contour following and the four side rules (Section 3.3)
 # ---------------------------------------------------------------------------
 
 #: Tendency within this angle of the wall normal counts as "perpendicular" (rule (d)).
@@ -219,8 +214,8 @@ PERPENDICULAR_DEG = 10.0
 
 
 @njit(cache=True)
-def _nearest(qx, qy, boxes, circles, points, groups, n_groups, bounds, feats):
-    obstacle_features(qx, qy, boxes, circles, points, groups, n_groups, bounds, feats)
+def _nearest(qx, qy, w, feats):
+    obstacle_features(qx, qy, w, feats)
     k = 0
     for i in range(1, feats.shape[0]):
         if feats[i, 0] < feats[k, 0]:
@@ -229,77 +224,98 @@ def _nearest(qx, qy, boxes, circles, points, groups, n_groups, bounds, feats):
 
 
 @njit(cache=True)
-def follow_contour(
-    qx,
-    qy,
-    gx,
-    gy,
-    direction,
-    offset,
-    leave_distance,
-    lookahead,
-    step,
-    boxes,
-    circles,
-    points,
-    groups,
-    n_groups,
-    bounds,
-    out,
-):
+def _contour_step(qx, qy, nx, ny, tx, ty, e, step, keep, w):
+    """The next contour point: along the tangent, steered back to the wall
+    clearance by ``e``, turned away from the wall while the step would come
+    closer than ``keep``. Returns ``(px, py, found)``."""
+    for k in range(9):
+        a = k * np.pi / 16.0
+        ca = np.cos(a)
+        sa = np.sin(a)
+        vx = ca * (tx - 0.8 * e * nx) + sa * nx
+        vy = ca * (ty - 0.8 * e * ny) + sa * ny
+        vn = np.sqrt(vx * vx + vy * vy)
+        px = qx + step * vx / vn
+        py = qy + step * vy / vn
+        if segment_clearance(qx, qy, px, py, w) > keep:
+            return px, py, True
+    return qx, qy, False
+
+
+@njit(cache=True)
+def _may_leave(qx, qy, gx, gy, leave_below, lookahead, keep, avoid, avoid_radius, w):
+    """Closer to the goal than ``leave_below``, away from every earlier leave
+    point, and the line towards the goal free for ``lookahead`` at ``keep``."""
+    dgx = gx - qx
+    dgy = gy - qy
+    dist = np.sqrt(dgx * dgx + dgy * dgy)
+    if dist >= leave_below:
+        return False
+    for i in range(avoid.shape[0]):
+        if np.hypot(qx - avoid[i, 0], qy - avoid[i, 1]) <= avoid_radius:
+            return False
+    if dist <= 1e-12:
+        return True
+    look = min(lookahead, dist)
+    ex = qx + dgx * look / dist
+    ey = qy + dgy * look / dist
+    return segment_clearance(qx, qy, ex, ey, w) >= keep
+
+
+@njit(cache=True)
+def follow_contour(qx, qy, gx, gy, direction, offset, leave_below, step, w, knobs, avoid, out):
     """Follow the nearest obstacle's outline at clearance ``offset`` (compiled).
 
     ``direction`` +1 moves along ``rot90(n)``, where ``n`` points from the
     nearest wall point to the robot (the wall on the robot's left); -1 the
     other way. A proportional term steers the clearance back to ``offset``.
+    ``knobs`` = :func:`contour_knobs`; ``avoid`` (k, 2) earlier leave points.
     Writes points into ``out`` (``out[0] = q``) and returns ``(n, status)``:
-    1 = left the wall (safe and closer than ``leave_distance``), 2 = lapped
+    1 = left the wall (safe and closer than ``leave_below``), 2 = lapped
     back to the start, 3 = blocked, 0 = ran out of ``out``.
     """
-    n_obs = boxes.shape[0] + circles.shape[0] + 4 + n_groups
-    feats = np.empty((n_obs, 4))
+    lookahead = knobs[0]
+    leave_keep = knobs[1] * offset
+    step_keep = knobs[2] * offset
+    lap_travel = knobs[3] * step
+    lap_radius = knobs[4] * step
+    avoid_radius = knobs[5]
+    feats = np.empty((w.n_obstacles, 4))
     out[0, 0] = qx
     out[0, 1] = qy
     sx, sy = qx, qy
     travelled = 0.0
     for n in range(1, out.shape[0]):
-        c, nx, ny = _nearest(qx, qy, boxes, circles, points, groups, n_groups, bounds, feats)
-        tx = -ny * direction
-        ty = nx * direction
+        c, nx, ny = _nearest(qx, qy, w, feats)
         e = min(1.0, max(-1.0, (c - offset) / offset))
-        found = False
-        for k in range(9):
-            a = k * np.pi / 16.0  # turn away from the wall when the way is blocked
-            ca = np.cos(a)
-            sa = np.sin(a)
-            vx = ca * (tx - 0.8 * e * nx) + sa * nx
-            vy = ca * (ty - 0.8 * e * ny) + sa * ny
-            vn = np.sqrt(vx * vx + vy * vy)
-            px = qx + step * vx / vn
-            py = qy + step * vy / vn
-            if segment_clearance(qx, qy, px, py, boxes, circles, points, bounds) > 0.25 * offset:
-                found = True
-                break
+        qx, qy, found = _contour_step(
+            qx, qy, nx, ny, -ny * direction, nx * direction, e, step, step_keep, w
+        )
         if not found:
             return n, 3
-        qx, qy = px, py
         out[n, 0] = qx
         out[n, 1] = qy
         travelled += step
-        dgx = gx - qx
-        dgy = gy - qy
-        dist = np.sqrt(dgx * dgx + dgy * dgy)
-        if dist < leave_distance:
-            if dist <= 1e-12:
-                return n + 1, 1
-            look = min(lookahead, dist)
-            ex = qx + dgx * look / dist
-            ey = qy + dgy * look / dist
-            if segment_clearance(qx, qy, ex, ey, boxes, circles, points, bounds) >= 0.5 * offset:
-                return n + 1, 1
-        if travelled > 30 * step and np.hypot(qx - sx, qy - sy) < 1.5 * step:
+        if _may_leave(qx, qy, gx, gy, leave_below, lookahead, leave_keep, avoid, avoid_radius, w):
+            return n + 1, 1
+        if travelled > lap_travel and np.hypot(qx - sx, qy - sy) < lap_radius:
             return n + 1, 2
     return out.shape[0], 0
+
+
+def contour_knobs(tuning: Tuning) -> np.ndarray:
+    """The tuning of :func:`follow_contour` in the order it reads it."""
+    return np.array(
+        [
+            tuning.leave_lookahead,
+            tuning.leave_clearance_fraction,
+            tuning.contour_clearance_fraction,
+            tuning.lap_min_steps,
+            tuning.lap_radius_steps,
+            tuning.avoid_radius,
+        ],
+        dtype=np.float64,
+    )
 
 
 def follow_wall_sensed(
@@ -310,13 +326,14 @@ def follow_wall_sensed(
     direction: int,
     step: float,
     offset: float,
-    leave_distance: float,
-    lookahead: float = 1.0,
-    max_steps: int = 400,
+    leave_below: float,
+    tuning: Tuning | None = None,
+    avoid: np.ndarray | None = None,
 ) -> WallFollowResult:
-    """Contour-follow the nearest sensed (or known) obstacle in ``direction``."""
-    out = np.empty((max_steps + 1, 2))
-    boxes, circles, points, bounds = world.arrays
+    """Contour-follow the nearest sensed (or known) obstacle in ``direction``,
+    for at most ``tuning.contour_max_steps`` steps."""
+    tuning = tuning or Tuning()
+    out = np.empty((tuning.contour_max_steps + 1, 2))
     n, status = follow_contour(
         float(q[0]),
         float(q[1]),
@@ -324,15 +341,11 @@ def follow_wall_sensed(
         float(goal[1]),
         int(direction),
         offset,
-        leave_distance,
-        lookahead,
+        leave_below,
         step,
-        boxes,
-        circles,
-        points,
-        world.groups,
-        world.n_groups,
-        bounds,
+        world.kernel,
+        contour_knobs(tuning),
+        np.zeros((0, 2)) if avoid is None else np.ascontiguousarray(avoid, dtype=np.float64),
         out,
     )
     reason = {1: "", 2: "wall_lap", 3: "blocked", 0: "max_steps"}[status]
@@ -341,26 +354,17 @@ def follow_wall_sensed(
 
 def wall_tangent(world: WorldView, q: Sequence[float], direction: int = 1) -> np.ndarray:
     """Unit direction of contour following at ``q`` for ``direction``."""
-    feats = np.empty((n_obstacles(world.box_array, world.circle_array, world.n_groups), 4))
-    _, nx, ny = _nearest(
-        float(q[0]),
-        float(q[1]),
-        *world.arrays[:3],
-        world.groups,
-        world.n_groups,
-        world.bounds,
-        feats,
-    )
+    feats = np.empty((world.kernel.n_obstacles, 4))
+    _, nx, ny = _nearest(float(q[0]), float(q[1]), world.kernel, feats)
     return np.array([-ny * direction, nx * direction])
 
 
 @dataclass(frozen=True)
 class SideChoice:
-    """Which way to follow the wall, and the rule of Section 4.4 that decided it."""
+    """Which way to follow the wall, and the rule of Section 3.3 that decided it."""
 
     direction: int
     rule: str  # "a", "b", "c" or "d"
-    heading: np.ndarray
 
 
 def choose_side_sensed(
@@ -393,13 +397,12 @@ def choose_side_sensed(
         else:
             h, rule = None, ""
         if h is not None:
-            return SideChoice(1 if float(t_plus @ h) >= 0 else -1, rule, h)
+            return SideChoice(1 if float(t_plus @ h) >= 0 else -1, rule)
     tend = np.asarray(tendency, dtype=float)
     norm = float(np.hypot(*tend))
     if norm > 1e-9 and abs(float(t_plus @ tend)) / norm > math.sin(math.radians(PERPENDICULAR_DEG)):
-        return SideChoice(1 if float(t_plus @ tend) > 0 else -1, "c", tend)
-    direction = 1 if rng.random() < 0.5 else -1
-    return SideChoice(direction, "d", t_plus * direction)
+        return SideChoice(1 if float(t_plus @ tend) > 0 else -1, "c")
+    return SideChoice(1 if rng.random() < 0.5 else -1, "d")
 
 
 __all__ = [

@@ -4,9 +4,9 @@ A :class:`WorldView` is all the planning core ever sees -- never a MuJoCo
 model. It holds known shapes (boxes, circles, the border) and/or sensed points,
 packed for the compiled queries of :mod:`apf_mujoco.planning.geometry`, and lazily the
 shapely polygons of the free configuration space used by wall-following
-(Section 4.2, Fig. 7) and by the reachability check.
+(Section 3.2, Fig. 7) and by the reachability check.
 
-Knowledge levels (paper Section 3.3, SCENARIO.md):
+Knowledge levels (paper Sections 4.4-4.6, SCENARIO.md):
 
 * ``known``   -- every static obstacle and the moving ones (at the current time);
 * ``partial`` -- the static obstacles; moving ones only as sensed points;
@@ -24,7 +24,14 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Point, Polygon, box
 
-from apf_mujoco.planning.geometry import clearance, point_clearances, segment_clearance
+from apf_mujoco.planning.geometry import (
+    KernelWorld,
+    clearance,
+    kernel_world,
+    path_clearances,
+    point_clearances,
+    segment_clearance,
+)
 from apf_mujoco.planning.scenario import Box, Case, Cylinder, Scenario
 
 #: Segments used per quarter circle when a circle is turned into a polygon.
@@ -76,6 +83,11 @@ class WorldView:
     points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     groups: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     border: bool = True
+    #: The packed form the compiled kernels take (:class:`~.geometry.KernelWorld`).
+    kernel: KernelWorld = field(init=False, repr=False)
+    #: Memoised derived geometry (free-space polygons per offset, and what
+    #: :meth:`memo` hands out): computed once per view, never part of its value.
+    _memo: dict = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         pts = np.ascontiguousarray(self.points, dtype=np.float64).reshape(-1, 2)
@@ -86,14 +98,26 @@ class WorldView:
         grp.setflags(write=False)
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "groups", grp)
-        object.__setattr__(self, "box_array", _pack_boxes(self.boxes))
-        object.__setattr__(self, "circle_array", _pack_circles(self.circles))
-        object.__setattr__(
-            self,
-            "bounds",
-            np.array([self.size[0], self.size[1], 1.0 if self.border else 0.0, self.robot_radius]),
+        kernel = kernel_world(
+            _pack_boxes(self.boxes),
+            _pack_circles(self.circles),
+            pts,
+            grp,
+            self.size,
+            self.border,
+            self.robot_radius,
         )
-        object.__setattr__(self, "n_groups", int(grp.max()) + 1 if len(grp) else 0)
+        object.__setattr__(self, "kernel", kernel)
+
+    @property
+    def n_groups(self) -> int:
+        """Number of sensed obstacles (point groups)."""
+        return self.kernel.n_groups
+
+    def memo(self, name: str) -> dict:
+        """A named memo table of this view, for geometry derived from it
+        (e.g. the shortest-path environments of :mod:`apf_mujoco.bench`)."""
+        return self._memo.setdefault(name, {})
 
     # -- construction -----------------------------------------------------
     @classmethod
@@ -149,27 +173,27 @@ class WorldView:
 
     # -- queries (compiled) -----------------------------------------------
     @property
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(boxes, circles, points, bounds)`` for :mod:`apf_mujoco.planning.geometry`."""
-        return self.box_array, self.circle_array, self.points, self.bounds  # type: ignore[attr-defined]
-
-    @property
     def has_geometry(self) -> bool:
         """True when the view holds any obstacle shape (not only sensed points)."""
         return bool(self.boxes or self.circles)
 
     def clearance(self, q: Sequence[float]) -> float:
         """C-space clearance of the robot centre at ``q`` (negative: collision)."""
-        return float(clearance(float(q[0]), float(q[1]), *self.arrays))
+        return float(clearance(float(q[0]), float(q[1]), self.kernel))
 
     def clearances(self, pts: np.ndarray) -> np.ndarray:
-        return point_clearances(np.ascontiguousarray(pts, dtype=np.float64), *self.arrays)
+        """C-space clearance of each of ``pts`` (n, 2)."""
+        return point_clearances(np.ascontiguousarray(pts, dtype=np.float64), self.kernel)
 
     def segment_clearance(self, a: Sequence[float], b: Sequence[float]) -> float:
         """Least C-space clearance along the segment ``a``-``b``."""
         return float(
-            segment_clearance(float(a[0]), float(a[1]), float(b[0]), float(b[1]), *self.arrays)
+            segment_clearance(float(a[0]), float(a[1]), float(b[0]), float(b[1]), self.kernel)
         )
+
+    def path_clearances(self, path: np.ndarray) -> np.ndarray:
+        """Least C-space clearance of every segment of the polyline ``path`` (n, 2)."""
+        return path_clearances(np.ascontiguousarray(path, dtype=np.float64), self.kernel)
 
     # -- polygons (shapely) -------------------------------------------------
     def obstacle_polygons(self, grow: float) -> list[Polygon]:
@@ -187,7 +211,7 @@ class WorldView:
         return self._free_space(round(float(offset), 9))
 
     def _free_space(self, offset: float) -> Polygon | MultiPolygon:
-        cache = self.__dict__.setdefault("_free_cache", {})
+        cache = self.memo("free_space")
         if offset not in cache:
             g = self.robot_radius + offset
             W, H = self.size

@@ -99,12 +99,14 @@ class PathTracker:
     max_accel:
         Bound on the change of the command per second (m/s^2).
     goal_tol:
-        :attr:`arrived` is true once the robot is within this distance of the end.
+        :meth:`arrived` is true once the robot is within this distance of the end.
     control_dt:
         Control period (s): the time one command is held.
     lookahead:
-        Minimum carrot distance ahead of the closest path point (m); it grows with
-        speed as ``lookahead_time * speed``.
+        Minimum carrot distance ahead of the closest path point (m).
+    lookahead_time:
+        Growth of the carrot distance with speed (s): the carrot is
+        ``lookahead + lookahead_time * speed`` ahead.
     cross_track_gain:
         Gain of the pull back onto the path (1/s).
     corner_tolerance:
@@ -166,8 +168,6 @@ class PathTracker:
         self._cum = np.concatenate([[0.0], np.cumsum(self._seg_len)])
         self._vertex_speed = self._speed_profile()
         self._progress = 0.0
-        self._closest = pts[0].copy()
-        self._cross_track = 0.0
         self._done = False
         if not keep_velocity:
             self._command = np.zeros(2)
@@ -203,10 +203,12 @@ class PathTracker:
 
     @property
     def goal(self) -> np.ndarray:
+        """The end of the path."""
         return self._path[-1].copy()
 
     @property
     def length(self) -> float:
+        """Arc length of the path (m)."""
         return float(self._cum[-1])
 
     @property
@@ -215,12 +217,9 @@ class PathTracker:
         return self._progress
 
     @property
-    def cross_track_error(self) -> float:
-        """Distance from the robot to the path at the last :meth:`command` (m)."""
-        return self._cross_track
-
-    @property
     def last_command(self) -> np.ndarray:
+        """The last velocity command (vx, vy); zero before the first (and after a reset
+        without ``keep_velocity``)."""
         return self._command.copy()
 
     @property
@@ -296,9 +295,9 @@ class PathTracker:
         """
         p = np.asarray(position, dtype=float).reshape(2)
         s, closest = self._project(p)
-        self._progress, self._closest = s, closest
+        self._progress = s
         error = p - closest
-        self._cross_track = float(np.linalg.norm(error))
+        cross_track = float(np.linalg.norm(error))
         goal = self._path[-1]
         to_goal = float(np.linalg.norm(goal - p))
 
@@ -312,7 +311,7 @@ class PathTracker:
             carrot = self._point_at(s + ahead)
             chord = carrot - closest
             chord_len = float(np.linalg.norm(chord))
-            remaining = self.length - s + self._cross_track
+            remaining = self.length - s + cross_track
             # look the speed up where the robot will be when this command ends
             s_next = s + speed * self.control_dt
             v_along = min(self._profile_speed(s_next), self.stop_gain * remaining)

@@ -13,7 +13,8 @@ and tracks the planned path with :class:`~apf_mujoco.sim.controller.PathTracker`
   within ``goal_tol`` of the current target position (success);
 * at ``case.time_limit`` simulated seconds the episode ends with ``reason="timeout"``.
 
-A plan that fails ends the episode before any simulation, with the planner's reason.
+A one-shot plan that fails ends the episode before any simulation, with the planner's
+reason (a replanning episode drives on: the next control step replans).
 
 **Replanning** (paper Sections 4.4-4.6): when the target moves, obstacles move, or
 the world is only partially known or unknown, the episode instead replans every
@@ -25,6 +26,10 @@ The driven path is the robot position sampled every control step (plus the final
 position). ``min_clearance`` is the smallest gap between the robot disc and any
 obstacle or wall, evaluated every control step and, whenever the robot is near
 something, every physics step (so small clearances are exact to a physics step).
+
+Code layout: set-up (:func:`_substeps_per_control`, :func:`_ready_scene`), the first
+plan (:func:`_plan_once`, or :func:`_start_replanning` with its :class:`_ReplanHook`),
+the loop and the result (:class:`_ClosedLoop`); :func:`run_episode` strings them together.
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.perception import Scan
 from apf_mujoco.planning.scenario import Case, Scenario
 from apf_mujoco.sim.controller import PathTracker, polyline_distance
@@ -44,6 +50,7 @@ from apf_mujoco.sim.scene import Scene, build_scene
 
 if TYPE_CHECKING:
     from apf_mujoco.planning.planners import PlanResult
+    from apf_mujoco.planning.replanning import Replanner
 
 __all__ = ["EpisodeContext", "EpisodeResult", "run_episode"]
 
@@ -68,7 +75,7 @@ class EpisodeContext:
     step: int
     position: np.ndarray
     target: np.ndarray
-    plan: Any  # the PlanResult currently being followed
+    plan: PlanResult  # the plan currently being followed
     driven: list[list[float]]
 
 
@@ -159,14 +166,8 @@ class EpisodeResult:
         return out
 
 
-def _path_length(points: np.ndarray) -> float:
-    if len(points) < 2:
-        return 0.0
-    return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
-
-
 def _drive_path(plan_path: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """The path to track: the plan, starting exactly at the robot's start."""
+    """The path to track: ``plan_path``, starting exactly at ``start`` (the robot)."""
     path = np.asarray(plan_path, dtype=float).reshape(-1, 2)
     if len(path) == 0 or np.linalg.norm(path[0] - start) > 1e-9:
         path = np.vstack([start, path])
@@ -192,7 +193,347 @@ def scan_from_scene(scene: Scene) -> Scan:
     )
 
 
-Observer = Callable[[Scene, Any], None]
+#: ``observer(scene, plan)``: called at the start and after every physics step.
+Observer = Callable[[Scene, "PlanResult"], None]
+
+
+# ----------------------------------------------------------------------------- set-up
+
+
+def _substeps_per_control(physics_dt: float, control_hz: float, goal_tol: float) -> int:
+    """Check the episode's timing and tolerance; physics steps per control step."""
+    if not (physics_dt > 0 and control_hz > 0 and goal_tol > 0):
+        raise ValueError("physics_dt, control_hz and goal_tol must be > 0")
+    substeps = round(1.0 / (control_hz * physics_dt))
+    if substeps < 1 or abs(substeps * physics_dt * control_hz - 1.0) > 1e-6:
+        raise ValueError(
+            f"control period 1/{control_hz:g} s is not a whole number of physics steps "
+            f"of {physics_dt:g} s"
+        )
+    return substeps
+
+
+def _ready_scene(
+    scenario: Scenario,
+    case: Case,
+    scene: Scene | None,
+    robot_xml: str | None,
+    physics_dt: float,
+) -> Scene:
+    """A new scene of ``case``, or the caller's ``scene`` reset with ``physics_dt``."""
+    if scene is None:
+        return build_scene(scenario, case, robot_xml=robot_xml, timestep=physics_dt)
+    scene.model.opt.timestep = physics_dt
+    scene.reset()
+    return scene
+
+
+def _warm_up(*, sensed: bool = False) -> None:
+    """One-time JIT compilation, charged neither to ``plan_time_ms`` nor ``wall_time_s``.
+
+    ``sensed`` also runs :func:`apf_mujoco.planning.replanning.warm_up` (the
+    sensed-world kernels that replanning uses).
+    """
+    from apf_mujoco.planning.planners import warm_up  # lazy: the planner is heavy
+
+    warm_up()
+    if sensed:
+        from apf_mujoco.planning.replanning import warm_up as warm_up_sensed
+
+        warm_up_sensed()
+
+
+# ------------------------------------------------------------------------ first plan
+
+
+class _ReplanHook:
+    """The control hook of a replanning episode: a :class:`Replanner` update per step.
+
+    :meth:`plan` makes the first plan before the loop starts; the hook's call at
+    control step 0 therefore keeps it. ``times_ms`` holds every plan's time.
+    """
+
+    def __init__(self, replanner: Replanner) -> None:
+        self.replanner = replanner
+        self.times_ms: list[float] = []
+
+    def plan(self, t: float, position: Any, target: Any, scene: Scene) -> PlanResult:
+        """A new plan from ``position`` to ``target`` at time ``t``, fed with ``scene``'s scan."""
+        res = self.replanner.update(t, position, target, scan_from_scene(scene))
+        self.times_ms.append(res.plan_time_ms)
+        return res
+
+    def __call__(self, ctx: EpisodeContext) -> PlanResult | None:
+        if ctx.step == 0:
+            return None  # the first plan was made before the loop
+        return self.plan(ctx.time, ctx.position, ctx.target, ctx.scene)
+
+
+def _start_replanning(
+    scenario: Scenario,
+    case: Case,
+    planner: str,
+    scene: Scene | None,
+    *,
+    robot_xml: str | None,
+    physics_dt: float,
+    seed: int,
+) -> tuple[Scene, _ReplanHook, PlanResult]:
+    """Scene (obstacles at t = 0), replanning hook and first plan of a replanning episode."""
+    from apf_mujoco.planning.replanning import Replanner
+
+    _warm_up(sensed=True)
+    scene = _ready_scene(scenario, case, scene, robot_xml, physics_dt)
+    scene.set_moving_obstacles(0.0)
+    hook = _ReplanHook(Replanner(scenario, case, planner, seed=seed))
+    first = hook.plan(0.0, np.array(case.start, dtype=float), case.goal, scene)
+    return scene, hook, first
+
+
+def _plan_once(
+    scenario: Scenario, case: Case, planner: str, plan: PlanResult | None
+) -> tuple[PlanResult, float]:
+    """The plan to follow (``plan``, else :func:`plan_case`) and the wall clock before it."""
+    if plan is not None:
+        return plan, time.perf_counter()
+    from apf_mujoco.planning.planners import plan_case
+
+    _warm_up()
+    wall0 = time.perf_counter()
+    return plan_case(scenario, case, planner), wall0
+
+
+def _first_plan_fields(
+    scenario: Scenario, case: Case, planner: str, plan: PlanResult
+) -> dict[str, Any]:
+    """The :class:`EpisodeResult` fields fixed by the case and the first plan."""
+    return dict(
+        scenario=scenario.name,
+        case=case.name,
+        planner=planner,
+        knowledge=case.knowledge,
+        planned_path=_points(np.asarray(plan.path, dtype=float)),
+        apf_path=_points(plan.apf_path),
+    )
+
+
+def _plan_failed(
+    case: Case, plan: PlanResult, fields: dict[str, Any], wall0: float
+) -> EpisodeResult:
+    """The result of an episode whose (one-shot) plan failed: nothing was simulated."""
+    start = np.array(case.start, dtype=float)
+    return EpisodeResult(
+        **fields,
+        n_plans=1,
+        success=False,
+        collided=False,
+        path_length=0.0,
+        plan_time_ms=float(plan.plan_time_ms),
+        sim_time_s=0.0,
+        reason=plan.reason or "plan_failed",
+        path=_points(start),
+        final_distance=float(np.linalg.norm(np.array(case.goal, dtype=float) - start)),
+        wall_time_s=time.perf_counter() - wall0,
+    )
+
+
+# ------------------------------------------------------------------------------ loop
+
+
+class _ClosedLoop:
+    """One episode's closed loop: its state, the control step, the physics steps.
+
+    Construction checks the initial state (already at the target, already in
+    contact); :meth:`run` drives until success, collision or timeout.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        case: Case,
+        scene: Scene,
+        plan: PlanResult,
+        *,
+        substeps: int,
+        physics_dt: float,
+        goal_tol: float,
+        max_accel: float,
+        governed: bool,
+        hook: ControlHook | None,
+        observer: Observer | None,
+        record_rangefinders: bool,
+    ) -> None:
+        control_dt = substeps * physics_dt
+        self.case, self.scene, self.plan = case, scene, plan
+        self.substeps, self.goal_tol = substeps, goal_tol
+        #: Plans change under the robot: govern its speed by what it sees.
+        self.governed = governed
+        self.hook, self.observer = hook, observer
+        self.context = dict(scenario=scenario, case=case, scene=scene)
+        self.plan_time_ms = float(plan.plan_time_ms)
+        self.n_plans = 1
+        planned = np.asarray(plan.path, dtype=float).reshape(-1, 2)
+        self.tracker = PathTracker(
+            _drive_path(planned, np.array(case.start, dtype=float)),
+            scenario.robot.max_speed,
+            max_accel,
+            goal_tol,
+            control_dt=control_dt,
+        )
+        vmax_obstacles = max((m.motion.speed for m in scenario.moving_obstacles), default=0.0)
+        self.dense_below = (
+            DENSE_CLEARANCE_BELOW + (scenario.robot.max_speed + vmax_obstacles) * control_dt
+        )
+        self.max_steps = math.ceil(case.time_limit / physics_dt - 1e-9)
+        self.rf_log: list[list[float]] | None = [] if record_rangefinders else None
+        # scalar views for target_distance, which runs every physics step
+        self._qpos, self._mocap_pos = scene.data.qpos, scene.data.mocap_pos
+        self._qx, self._qy = (int(a) for a in scene.robot_qpos_adr[:2])
+        self._ox, self._oy = (float(o) for o in scene.robot_origin)
+        self._tid = scene.target_mocap_id
+
+        self.driven: list[list[float]] = [_points(scene.robot_xy())[0]]
+        #: (index into driven where a path took over, that path): deviation is measured
+        #: against the path that was being followed when each position was driven.
+        self.followed: list[tuple[int, np.ndarray]] = [(0, planned)]
+        self.clear_now = scene.min_clearance()  # the clearance at the current state
+        self.min_clear = self.clear_now
+        self.steps = 0
+        self.n_control = 0
+        self.collided = False
+        self.success = self.target_distance() <= goal_tol
+        self.reason = ""
+        if not self.success and scene.in_collision():
+            self.collided, self.reason = True, "collision"
+
+    def target_distance(self) -> float:
+        """Distance from the robot centre to the target now (scalar arithmetic: fast)."""
+        qpos, mocap, tid = self._qpos, self._mocap_pos, self._tid
+        return math.hypot(
+            self._ox + qpos[self._qx] - mocap[tid, 0], self._oy + qpos[self._qy] - mocap[tid, 1]
+        )
+
+    def target_at(self, t: float) -> tuple[float, float]:
+        """Where the target is at time ``t`` (its motion, else the goal)."""
+        motion = self.case.target_motion
+        return motion.position_at(t) if motion is not None else self.case.goal
+
+    def run(self) -> None:
+        """Drive until the target is reached, the robot touches something or time is up."""
+        if self.observer is not None:
+            self.observer(self.scene, self.plan)
+        while not self.success and not self.collided:
+            if self.steps >= self.max_steps:
+                self.reason = "timeout"
+                break
+            self.control_step()
+
+    def control_step(self) -> None:
+        """Hook (maybe a new path), velocity command, then one control period of physics."""
+        scene = self.scene
+        pos = scene.robot_xy()
+        if self.hook is not None:
+            self._consult_hook(self.hook, pos)
+        if self.rf_log is not None:
+            self.rf_log.append(scene.rangefinder_distances().tolist())
+        if self.governed:
+            cmd = self.tracker.command(pos, scene.rangefinder_hits(), scene.robot_radius)
+        else:
+            cmd = self.tracker.command(pos)
+        scene.set_command(*cmd)
+        self._physics_steps(dense=self.clear_now < self.dense_below)
+        self.n_control += 1
+        self.clear_now = scene.min_clearance()
+        self.min_clear = min(self.min_clear, self.clear_now)
+        self.driven.append(_points(scene.robot_xy())[0])
+
+    def _consult_hook(self, hook: ControlHook, pos: np.ndarray) -> None:
+        """Call the control hook; follow the path it returns, if any."""
+        t = self.scene.time
+        ctx = EpisodeContext(
+            **self.context,
+            tracker=self.tracker,
+            time=t,
+            step=self.n_control,
+            position=pos,
+            target=np.array(self.target_at(t)),
+            plan=self.plan,
+            driven=self.driven,
+        )
+        new = hook(ctx)
+        if new is None:
+            return
+        if hasattr(new, "path"):
+            self.plan = new
+            self.plan_time_ms += float(new.plan_time_ms)
+            self.n_plans += 1
+            new = new.path
+        self.tracker.reset(_drive_path(np.asarray(new, float), pos))
+        self.followed.append((len(self.driven) - 1, self.tracker.path))
+
+    def _physics_steps(self, *, dense: bool) -> None:
+        """One control period of physics; stops early on contact or at the target.
+
+        ``dense``: the robot is near something, so the clearance is taken every step.
+        """
+        scene, observer = self.scene, self.observer
+        n_sub = min(self.substeps, self.max_steps - self.steps)
+        for k in range(n_sub):
+            # ray casting only where the next control step reads it
+            scene.step(animate=True, sense=k == n_sub - 1)
+            self.steps += 1
+            if observer is not None:
+                observer(scene, self.plan)
+            if scene.data.ncon and scene.in_collision():
+                self.collided, self.reason = True, "collision"
+                return
+            if dense:
+                self.min_clear = min(self.min_clear, scene.min_clearance())
+            if self.target_distance() <= self.goal_tol:
+                self.success = True
+                return
+
+    # -------------------------------------------------------------------- result
+    def max_deviation(self) -> float:
+        """Largest distance of a driven position from the path followed when it was driven."""
+        driven = np.asarray(self.driven)
+        deviation = 0.0
+        bounds = [i for i, _ in self.followed[1:]] + [len(driven) - 1]
+        for (first, path), last in zip(self.followed, bounds, strict=True):
+            if len(path):
+                dev = polyline_distance(driven[first : last + 1], path)
+                deviation = max(deviation, float(dev.max()))
+        return deviation
+
+    def result(
+        self, fields: dict[str, Any], wall0: float, replan_hook: _ReplanHook | None
+    ) -> EpisodeResult:
+        """The :class:`EpisodeResult`; ``fields`` from :func:`_first_plan_fields`."""
+        scene = self.scene
+        deviation = self.max_deviation()
+        return EpisodeResult(
+            **fields,
+            n_plans=self.n_plans,
+            success=self.success,
+            collided=self.collided,
+            path_length=polyline_length(np.asarray(self.driven)),
+            plan_time_ms=self.plan_time_ms,
+            sim_time_s=scene.time,
+            reason="" if self.success else self.reason,
+            path=self.driven,
+            min_clearance=self.min_clear,
+            n_control_steps=self.n_control,
+            max_deviation_from_plan=float(deviation),
+            final_distance=self.target_distance(),
+            contacts=scene.robot_contacts() if self.collided else [],
+            wall_time_s=time.perf_counter() - wall0,
+            rangefinder_log=self.rf_log,
+            replan_times_ms=replan_hook.times_ms if replan_hook is not None else [],
+            wall_rules=list(replan_hook.replanner.rules_used) if replan_hook is not None else [],
+        )
+
+
+# --------------------------------------------------------------------------- episode
 
 
 def run_episode(
@@ -223,207 +564,39 @@ def run_episode(
 
     ``replan``: replan every control step with the sensing the case's knowledge
     allows (default: when :func:`needs_replanning`); ``seed`` seeds its random
-    side choice (wall-following rule (d)). ``observer(scene, plan)`` is called
-    once at the start and after every physics step (videos use it).
+    side choice (wall-following rule (d)). It takes effect only when neither
+    ``plan`` nor ``control_hook`` is given; either way it turns on the tracker's
+    speed governor (rangefinder hits). ``observer(scene, plan)`` is called once at
+    the start and after every physics step (videos use it).
     """
-    if not (physics_dt > 0 and control_hz > 0 and goal_tol > 0):
-        raise ValueError("physics_dt, control_hz and goal_tol must be > 0")
-    substeps = round(1.0 / (control_hz * physics_dt))
-    if substeps < 1 or abs(substeps * physics_dt * control_hz - 1.0) > 1e-6:
-        raise ValueError(
-            f"control period 1/{control_hz:g} s is not a whole number of physics steps "
-            f"of {physics_dt:g} s"
+    substeps = _substeps_per_control(physics_dt, control_hz, goal_tol)
+    governed = needs_replanning(scenario, case) if replan is None else replan
+    replan_hook: _ReplanHook | None = None
+    if governed and plan is None and control_hook is None:
+        scene, replan_hook, plan = _start_replanning(
+            scenario, case, planner, scene, robot_xml=robot_xml, physics_dt=physics_dt, seed=seed
         )
-    control_dt = substeps * physics_dt
-
-    start = np.array(case.start, dtype=float)
-    replanning = needs_replanning(scenario, case) if replan is None else replan
-    replan_times: list[float] = []
-    replanner = None
-    if replanning and plan is None and control_hook is None:
-        from apf_mujoco.planning.planners import warm_up
-        from apf_mujoco.planning.replanning import Replanner
-        from apf_mujoco.planning.replanning import warm_up as warm_up_sensed
-
-        warm_up()
-        warm_up_sensed()
-        if scene is None:
-            scene = build_scene(scenario, case, robot_xml=robot_xml, timestep=physics_dt)
-        else:
-            scene.model.opt.timestep = physics_dt
-            scene.reset()
-        scene.set_moving_obstacles(0.0)
-        replanner = Replanner(scenario, case, planner, seed=seed)
-        wall0 = time.perf_counter()
-        plan = replanner.update(0.0, start, case.goal, scan_from_scene(scene))
-        replan_times.append(plan.plan_time_ms)
-
-        def control_hook(ctx: EpisodeContext):
-            if ctx.step == 0:
-                return None  # the first plan was made just above
-            res = replanner.update(ctx.time, ctx.position, ctx.target, scan_from_scene(ctx.scene))
-            replan_times.append(res.plan_time_ms)
-            return res
-
-    if plan is None:
-        from apf_mujoco.planning.planners import plan_case, warm_up  # lazy: the planner is heavy
-
-        warm_up()  # one-time JIT compilation, charged neither to plan_time_ms nor wall_time_s
-        wall0 = time.perf_counter()
-        plan = plan_case(scenario, case, planner)
+        wall0 = time.perf_counter()  # the first replan is not charged to wall_time_s
+        fields = _first_plan_fields(scenario, case, planner, plan)
     else:
-        wall0 = time.perf_counter()
-    plan_time_ms = float(plan.plan_time_ms)
-    planned = np.asarray(plan.path, dtype=float).reshape(-1, 2)
-    base = dict(
-        scenario=scenario.name,
-        case=case.name,
-        planner=planner,
-        knowledge=case.knowledge,
-        planned_path=_points(planned),
-        apf_path=_points(plan.apf_path),
-        n_plans=1,
+        plan, wall0 = _plan_once(scenario, case, planner, plan)
+        fields = _first_plan_fields(scenario, case, planner, plan)
+        if not plan.success:
+            return _plan_failed(case, plan, fields, wall0)
+        scene = _ready_scene(scenario, case, scene, robot_xml, physics_dt)
+    loop = _ClosedLoop(
+        scenario,
+        case,
+        scene,
+        plan,
+        substeps=substeps,
+        physics_dt=physics_dt,
+        goal_tol=goal_tol,
+        max_accel=max_accel,
+        governed=governed,
+        hook=replan_hook if replan_hook is not None else control_hook,
+        observer=observer,
+        record_rangefinders=record_rangefinders,
     )
-    goal0 = np.array(case.goal, dtype=float)
-    if not plan.success and replanner is None:
-        return EpisodeResult(
-            **base,
-            success=False,
-            collided=False,
-            path_length=0.0,
-            plan_time_ms=plan_time_ms,
-            sim_time_s=0.0,
-            reason=plan.reason or "plan_failed",
-            path=_points(start),
-            final_distance=float(np.linalg.norm(goal0 - start)),
-            wall_time_s=time.perf_counter() - wall0,
-        )
-
-    if replanner is not None:
-        pass  # the scene was built (and reset) before the first plan
-    elif scene is None:
-        scene = build_scene(scenario, case, robot_xml=robot_xml, timestep=physics_dt)
-    else:
-        scene.model.opt.timestep = physics_dt
-        scene.reset()
-    tracker = PathTracker(
-        _drive_path(planned, start),
-        scenario.robot.max_speed,
-        max_accel,
-        goal_tol,
-        control_dt=control_dt,
-    )
-    motion = case.target_motion
-    vmax_obstacles = max((m.motion.speed for m in scenario.moving_obstacles), default=0.0)
-    dense_below = DENSE_CLEARANCE_BELOW + (scenario.robot.max_speed + vmax_obstacles) * control_dt
-    max_steps = math.ceil(case.time_limit / physics_dt - 1e-9)
-    rf_log: list[list[float]] | None = [] if record_rangefinders else None
-
-    def target_at(t: float) -> tuple[float, float]:
-        return motion.position_at(t) if motion is not None else case.goal
-
-    qpos, mocap_pos = scene.data.qpos, scene.data.mocap_pos
-    qx, qy = (int(a) for a in scene.robot_qpos_adr[:2])
-    ox, oy = (float(o) for o in scene.robot_origin)
-    tid = scene.target_mocap_id
-
-    def target_distance() -> float:  # scalar arithmetic: this runs every physics step
-        return math.hypot(ox + qpos[qx] - mocap_pos[tid, 0], oy + qpos[qy] - mocap_pos[tid, 1])
-
-    driven: list[list[float]] = [_points(scene.robot_xy())[0]]
-    # (index into driven where a path took over, that path): deviation is measured
-    # against the path that was being followed when each position was driven
-    followed: list[tuple[int, np.ndarray]] = [(0, planned)]
-    clear_now = scene.min_clearance()  # the clearance at the current state
-    min_clear = clear_now
-    steps = 0
-    n_control = 0
-    collided = False
-    success = target_distance() <= goal_tol
-    reason = ""
-    if not success and scene.in_collision():
-        collided, reason = True, "collision"
-    if observer is not None:
-        observer(scene, plan)
-
-    while not success and not collided:
-        if steps >= max_steps:
-            reason = "timeout"
-            break
-        pos = scene.robot_xy()
-        if control_hook is not None:
-            ctx = EpisodeContext(
-                scenario=scenario,
-                case=case,
-                scene=scene,
-                tracker=tracker,
-                time=scene.time,
-                step=n_control,
-                position=pos,
-                target=np.array(target_at(scene.time)),
-                plan=plan,
-                driven=driven,
-            )
-            new = control_hook(ctx)
-            if new is not None:
-                if hasattr(new, "path"):
-                    plan = new
-                    plan_time_ms += float(new.plan_time_ms)
-                    base["n_plans"] += 1
-                    new = new.path
-                tracker.reset(_drive_path(np.asarray(new, float), pos))
-                followed.append((len(driven) - 1, tracker.path))
-        if rf_log is not None:
-            rf_log.append(scene.rangefinder_distances().tolist())
-        if replanning:  # plans change under the robot: govern speed by what it sees
-            cmd = tracker.command(pos, scene.rangefinder_hits(), scene.robot_radius)
-        else:
-            cmd = tracker.command(pos)
-        scene.set_command(*cmd)
-        dense = clear_now < dense_below
-        n_sub = min(substeps, max_steps - steps)
-        for k in range(n_sub):
-            # ray casting only where the next control step reads it
-            scene.step(animate=True, sense=k == n_sub - 1)
-            steps += 1
-            if observer is not None:
-                observer(scene, plan)
-            if scene.data.ncon and scene.in_collision():
-                collided, reason = True, "collision"
-                break
-            if dense:
-                min_clear = min(min_clear, scene.min_clearance())
-            if target_distance() <= goal_tol:
-                success = True
-                break
-        n_control += 1
-        clear_now = scene.min_clearance()
-        min_clear = min(min_clear, clear_now)
-        driven.append(_points(scene.robot_xy())[0])
-
-    driven_arr = np.asarray(driven)
-    deviation = 0.0
-    bounds = [i for i, _ in followed[1:]] + [len(driven_arr) - 1]
-    for (first, path), last in zip(followed, bounds, strict=True):
-        if len(path):
-            dev = polyline_distance(driven_arr[first : last + 1], path)
-            deviation = max(deviation, float(dev.max()))
-    return EpisodeResult(
-        **base,
-        success=success,
-        collided=collided,
-        path_length=_path_length(driven_arr),
-        plan_time_ms=plan_time_ms,
-        sim_time_s=scene.time,
-        reason="" if success else reason,
-        path=driven,
-        min_clearance=min_clear,
-        n_control_steps=n_control,
-        max_deviation_from_plan=float(deviation),
-        final_distance=target_distance(),
-        contacts=scene.robot_contacts() if collided else [],
-        wall_time_s=time.perf_counter() - wall0,
-        rangefinder_log=rf_log,
-        replan_times_ms=replan_times,
-        wall_rules=list(replanner.rules_used) if replanner is not None else [],
-    )
+    loop.run()
+    return loop.result(fields, wall0, replan_hook)
