@@ -3,6 +3,11 @@
 Exit codes (SCENARIO.md): 0 when every selected case succeeded, 1 when any
 failed to reach its goal, 2 for bad input or usage (one clear message on
 stderr, never a traceback).
+
+Every check of the command line -- output formats (by extension), video size
+and frame rate, missing extras, output paths that cannot be written or that
+would replace an input or another output -- runs before any work starts
+(before MuJoCo is loaded, before anything is planned).
 """
 
 from __future__ import annotations
@@ -11,15 +16,32 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
-from apf_mujoco.output import OutputError, check_writable, write_json
+from apf_mujoco import __version__
+from apf_mujoco.extras import MissingExtraError, require
+from apf_mujoco.output import (
+    JSON_FORMATS,
+    PLOT_FORMATS,
+    VIDEO_FORMATS,
+    VIDEO_FPS,
+    VIDEO_SIDE,
+    OutputError,
+    check_distinct,
+    check_writable,
+    output_format,
+    write_json,
+)
 from apf_mujoco.planning.planners import DEFAULT_PLANNER, PLANNERS, PlannerError, plan_case
 from apf_mujoco.planning.scenario import ScenarioError, load_scenario
 from apf_mujoco.planning.world import WorldView
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+
+#: ``run --camera`` choices (the names of apf_mujoco.sim.render.CAMERAS; no MuJoCo import).
+CAMERAS = ("top_down", "tracking")
 
 
 class UsageError(Exception):
@@ -58,6 +80,7 @@ def plan_results(scenario, cases, planner: str) -> list[dict]:
                 "min_clearance": res.min_clearance(world),
                 "wall_follows": res.wall_follows,
                 "direction": res.direction,
+                "tuning": scenario.tuning.as_dict(),
                 "_result": res,
             }
         )
@@ -132,17 +155,67 @@ def print_table(rows: list[dict], columns=PLAN_COLUMNS, noun="goal", stream=None
     print(f"{n_ok}/{len(rows)} cases reached the {noun}", file=stream)
 
 
-def _check_outputs(args: argparse.Namespace) -> None:
-    """Fail before any work when an output path cannot be written."""
-    for flag in ("json", "plot"):
-        if getattr(args, flag, None):
-            check_writable(getattr(args, flag), f"--{flag}")
+# ------------------------------------------------------------------ checks up front
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Formats (by extension) and extras of the outputs asked for; nothing is loaded yet."""
+    if args.json:
+        output_format(args.json, JSON_FORMATS, "--json")
+    if args.plot:
+        output_format(args.plot, PLOT_FORMATS, "--plot")
+        require("matplotlib", "plot", "--plot")
+    if getattr(args, "video", None):
+        output_format(args.video, VIDEO_FORMATS, "--video")
+        ffmpeg = require("imageio_ffmpeg", "video", "--video")
+        try:
+            ffmpeg.get_ffmpeg_exe()
+        except RuntimeError as e:  # imageio-ffmpeg without its bundled binary
+            raise UsageError(f"--video needs an ffmpeg executable: {_one_line(e)}") from None
+
+
+def _input_file(scenario_arg: str) -> Path:
+    """The file ``load_scenario(scenario_arg)`` reads (a packaged one for a bare name)."""
+    p = Path(scenario_arg)
+    if not p.exists():
+        from apf_mujoco.planning.scenario import packaged_scenario
+
+        return packaged_scenario(scenario_arg) or p
+    return p
+
+
+def _check_outputs(args: argparse.Namespace, videos: Sequence[str] = ()) -> None:
+    """Every output is writable, none is the scenario input or another output."""
+    outputs = [(f"--{flag}", getattr(args, flag)) for flag in ("json", "plot")]
+    outputs = [(what, p) for what, p in outputs if p]
+    outputs += [("--video", v) for v in videos]
+    check_distinct(outputs, [("scenario input", _input_file(args.scenario))])
+    for what, p in outputs:
+        check_writable(p, what)
+
+
+def _check_planner(scenario, cases, planner: str) -> None:
+    """Cases that replan every step accept only the replanning planners (fail before MuJoCo)."""
+    from apf_mujoco.planning.replanning import REPLANNERS
+
+    if planner in REPLANNERS:
+        return
+    for case in cases:  # the same rule as apf_mujoco.sim.episode.needs_replanning
+        if case.target_motion is not None or case.knowledge != "known" or scenario.moving_obstacles:
+            raise UsageError(
+                f"case {case.name!r} replans every step and planner {planner!r} "
+                f"cannot replan every step; choose one of: {', '.join(REPLANNERS)}"
+            )
+
+
+# ------------------------------------------------------------------------ commands
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    _check_outputs(args)
+    _check_options(args)
     scenario = load_scenario(args.scenario)
     cases = scenario.select_cases(args.case)
+    _check_outputs(args)
     rows = plan_results(scenario, cases, args.planner)
     print_table(rows)
     if args.plot:
@@ -167,25 +240,17 @@ def _video_path(template: str, case_name: str, n_cases: int) -> str:
         return template.replace("{case}", case_name)
     if n_cases == 1:
         return template
-    from pathlib import Path
-
     p = Path(template)
-    return str(p.with_name(f"{p.stem}_{case_name}{p.suffix or '.mp4'}"))
+    return str(p.with_name(f"{p.stem}_{case_name}{p.suffix}"))
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    _check_outputs(args)
-    scenario = load_scenario(args.scenario)
-    cases = scenario.select_cases(args.case)
-    videos = {}
-    if args.video:
-        for c in cases:
-            videos[c.name] = check_writable(_video_path(args.video, c.name, len(cases)), "--video")
+def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str]) -> list:
+    """Drive every case in MuJoCo (recording those in ``videos``); ``(case, result)`` pairs."""
     from tqdm import tqdm
 
     from apf_mujoco.sim.episode import run_episode
 
-    rows, results = [], []
+    results = []
     bar = tqdm(
         cases, desc="cases", unit="case", disable=None if len(cases) > 1 else True, leave=False
     )
@@ -210,8 +275,22 @@ def cmd_run(args: argparse.Namespace) -> int:
         else:
             res = run_episode(scenario, case, args.planner, **kw)
         results.append((case, res))
-        rows.append(res.to_json_dict())
     bar.close()
+    return results
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    _check_options(args)
+    scenario = load_scenario(args.scenario)
+    cases = scenario.select_cases(args.case)
+    _check_planner(scenario, cases, args.planner)
+    videos = {}
+    if args.video:
+        videos = {c.name: _video_path(args.video, c.name, len(cases)) for c in cases}
+    _check_outputs(args, list(videos.values()))
+
+    results = drive_cases(scenario, cases, args, videos)
+    rows = [{**res.to_json_dict(), "tuning": scenario.tuning.as_dict()} for _, res in results]
     print_table(rows, RUN_COLUMNS, noun="target")
     for v in videos.values():
         print(f"video written to {v}")
@@ -235,14 +314,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK if all(r["success"] for r in rows) else EXIT_FAILED
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {v}")
-    return v
+# -------------------------------------------------------------------------- parser
+
+
+def _whole_number(lo: int, hi: int, *, even: bool = False):
+    """An argparse ``type``: a whole number in ``lo..hi`` (and even, if asked)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be in {lo}..{hi}, got {v}")
+        if even and v % 2:
+            raise argparse.ArgumentTypeError(f"must be even (H.264 in yuv420p), got {v}")
+        return v
+
+    return parse
 
 
 class _Parser(argparse.ArgumentParser):
@@ -250,48 +339,185 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="apf-mujoco", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """argparse's defaults formatter, quiet for options without a default (None) and flags."""
 
-    pl = sub.add_parser("plan", help="plan cases geometrically (no simulation)")
-    pl.add_argument("scenario", help="scenario file (YAML or JSON, see SCENARIO.md)")
-    pl.add_argument("--case", action="append", metavar="NAME", help="case to plan (repeatable)")
-    pl.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER)
-    pl.add_argument("--json", metavar="PATH", help="write the results as a JSON list")
-    pl.add_argument("--plot", metavar="PATH", help="write a PNG of the plans (paper Fig. 13)")
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        import textwrap
+
+        # never break planner names like improved-apf-rs at their hyphens
+        text = " ".join(text.split())
+        return textwrap.wrap(text, width, break_on_hyphens=False)
+
+
+def _scenario_help() -> str:
+    from apf_mujoco import scenarios
+
+    names = ", ".join(scenarios.names())
+    packaged = f"the name of a packaged scenario ({names})" if names else "a packaged scenario name"
+    return f"scenario file (YAML or JSON, see SCENARIO.md) or {packaged}"
+
+
+def _formats(formats) -> str:
+    return ", ".join(formats)
+
+
+PLANNER_HELP = (
+    "planner: apf (traditional APF), improved-apf (improved fields and wall-following), "
+    "improved-apf-rs (plus regression search), bidirectional-apf-rs (both directions, "
+    "the shorter kept)"
+)
+EPILOG = (
+    "Exit status: 0 when every case reached its goal, 1 when any did not, "
+    "2 for bad input or usage (one message on stderr)."
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="apf-mujoco",
+        description=__doc__.splitlines()[0].replace("``", ""),
+        epilog=EPILOG,
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument(
+        "--version",
+        action="version",
+        version=f"apf-mujoco {__version__}",
+        help="print 'apf-mujoco VERSION' and exit",
+    )
+    sub = p.add_subparsers(
+        dest="command",
+        required=True,
+        parser_class=_Parser,
+        title="commands",
+        metavar="COMMAND",
+        help="'apf-mujoco COMMAND --help' lists the options of COMMAND",
+    )
+    _add_plan_command(sub)
+    _add_run_command(sub)
+    # commands with parsers of their own (their --help lists their options)
+    for name, (_, text) in DELEGATED.items():
+        sub.add_parser(name, help=text, add_help=False)
+    return p
+
+
+JSON_HELP = "write the results as a JSON list to PATH (a .json file)"
+
+
+def _add_plan_command(sub) -> None:
+    """``apf-mujoco plan``: its options."""
+    scenario_help = _scenario_help()
+    json_help = JSON_HELP
+    pl = sub.add_parser(
+        "plan",
+        help="plan cases geometrically (no simulation)",
+        description="Plan cases on the static map (geometry only, no MuJoCo) and print a table.",
+        epilog=EPILOG,
+        formatter_class=HelpFormatter,
+    )
+    pl.add_argument("scenario", help=scenario_help)
+    pl.add_argument(
+        "--case",
+        action="append",
+        metavar="NAME",
+        help="case to plan, repeatable (default: every case of the scenario)",
+    )
+    pl.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER, help=PLANNER_HELP)
+    pl.add_argument("--json", metavar="PATH", help=json_help)
+    pl.add_argument(
+        "--plot",
+        metavar="PATH",
+        help="draw the plans (paper Fig. 13) to PATH; its extension picks the format "
+        f"({_formats(PLOT_FORMATS)}; needs the plot extra)",
+    )
     pl.set_defaults(func=cmd_plan)
 
+
+def _add_run_command(sub) -> None:
+    """``apf-mujoco run``: its options."""
     from apf_mujoco.planning.replanning import REPLANNERS
 
-    ru = sub.add_parser("run", help="drive cases in MuJoCo (headless), optionally as videos")
-    ru.add_argument("scenario", help="scenario file (YAML or JSON, see SCENARIO.md)")
-    ru.add_argument("--case", action="append", metavar="NAME", help="case to run (repeatable)")
+    scenario_help = _scenario_help()
+    json_help = JSON_HELP
+
+    side_lo, side_hi = VIDEO_SIDE
+    fps_lo, fps_hi = VIDEO_FPS
+    ru = sub.add_parser(
+        "run",
+        help="drive cases in MuJoCo (headless), optionally as videos",
+        description="Drive cases in MuJoCo (headless) and print a table; optionally record "
+        "videos and draw the driven path.",
+        epilog=EPILOG,
+        formatter_class=HelpFormatter,
+    )
+    ru.add_argument("scenario", help=scenario_help)
+    ru.add_argument(
+        "--case",
+        action="append",
+        metavar="NAME",
+        help="case to run, repeatable (default: every case of the scenario)",
+    )
     ru.add_argument(
         "--planner",
         choices=sorted(set(PLANNERS) | set(REPLANNERS)),
         default=DEFAULT_PLANNER,
-        help="planner (replanning cases accept apf, improved-apf, improved-apf-rs)",
+        help=f"{PLANNER_HELP}; cases that replan every step (unknown or moving things) "
+        f"accept {', '.join(REPLANNERS)}",
     )
-    ru.add_argument("--json", metavar="PATH", help="write the results as a JSON list")
-    ru.add_argument("--plot", metavar="PATH", help="PNG of the first case's driven path")
+    ru.add_argument("--json", metavar="PATH", help=json_help)
+    ru.add_argument(
+        "--plot",
+        metavar="PATH",
+        help="draw the first case's driven path to PATH; its extension picks the format "
+        f"({_formats(PLOT_FORMATS)}; needs the plot extra)",
+    )
     ru.add_argument(
         "--video",
         metavar="PATH",
-        help="MP4 per case ('{case}' in PATH is replaced by the case name)",
+        help=f"record every case as a video ({_formats(VIDEO_FORMATS)}, H.264); '{{case}}' in "
+        "PATH is replaced by the case name, otherwise several cases get '_<case>' before "
+        "the extension (needs the video extra)",
     )
-    ru.add_argument("--camera", choices=("top_down", "tracking"), default="top_down")
-    ru.add_argument("--width", type=_positive_int, default=640)
-    ru.add_argument("--height", type=_positive_int, default=480)
-    ru.add_argument("--fps", type=_positive_int, default=30)
+    ru.add_argument(
+        "--camera",
+        choices=CAMERAS,
+        default="top_down",
+        help="video camera: the whole world from above, or one following the robot",
+    )
+    ru.add_argument(
+        "--width",
+        type=_whole_number(side_lo, side_hi, even=True),
+        default=640,
+        metavar="PIXELS",
+        help=f"video width, an even number in {side_lo}..{side_hi}",
+    )
+    ru.add_argument(
+        "--height",
+        type=_whole_number(side_lo, side_hi, even=True),
+        default=480,
+        metavar="PIXELS",
+        help=f"video height, an even number in {side_lo}..{side_hi}",
+    )
+    ru.add_argument(
+        "--fps",
+        type=_whole_number(fps_lo, fps_hi),
+        default=30,
+        help=f"video frames per simulated second, {fps_lo}..{fps_hi}",
+    )
     ru.add_argument("--rays", action="store_true", help="draw the rangefinder rays and hits")
-    ru.add_argument("--seed", type=int, default=0, help="seed of wall-following rule (d)")
+    ru.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the wall-following direction choice (rule d)",
+    )
     ru.set_defaults(func=cmd_run)
-
-    # commands with parsers of their own (their --help lists their options)
-    for name, text in DELEGATED.items():
-        sub.add_parser(name, help=text[1], add_help=False)
-    return p
 
 
 #: Sub-commands handled by another module's ``main(argv)``.
@@ -313,18 +539,37 @@ def _render_error() -> type[Exception]:
     return mod.RenderError if mod is not None else UsageError
 
 
+def _one_line(e: BaseException) -> str:
+    """The message of ``e`` on one line (stderr gets exactly one line)."""
+    return " ".join(part.strip() for part in str(e).splitlines() if part.strip())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:
         import importlib
 
-        module = importlib.import_module(DELEGATED[argv[0]][0])
-        return module.main(argv[1:], prog=f"apf-mujoco {argv[0]}")
+        try:
+            module = importlib.import_module(DELEGATED[argv[0]][0])
+            return module.main(argv[1:], prog=f"apf-mujoco {argv[0]}")
+        except MissingExtraError as e:
+            print(f"error: {_one_line(e)}", file=sys.stderr)
+            return EXIT_USAGE
     try:
-        args = build_parser().parse_args(argv)
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit as e:  # --help, --version
+            return e.code if isinstance(e.code, int) else EXIT_OK
         return args.func(args)
-    except (UsageError, ScenarioError, PlannerError, OutputError, _render_error()) as e:
-        print(f"error: {e}", file=sys.stderr)
+    except (
+        UsageError,
+        ScenarioError,
+        PlannerError,
+        OutputError,
+        MissingExtraError,
+        _render_error(),
+    ) as e:
+        print(f"error: {_one_line(e)}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -9,7 +9,8 @@ figures. Times are measured side by side in this one run on this machine:
   free-space polygons already built) -- the situation of replanning;
 * ``cold``: a fresh world view every run (polygons built inside the timing).
 
-Usage: ``python scripts/benchmark_planning.py [SCENARIO] [--repeat N]``
+Usage: ``python scripts/benchmark_planning.py [SCENARIO] [--repeat N]``; SCENARIO is
+a packaged example's name (default ``paper_like``) or a scenario file.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -27,13 +27,13 @@ from apf_mujoco.planning.planners import PLANNERS, plan, warm_up
 from apf_mujoco.planning.scenario import load_scenario
 from apf_mujoco.planning.world import WorldView
 
-DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "scenarios" / "paper_like.yaml"
+DEFAULT = "paper_like"  # the packaged example (apf_mujoco/scenarios)
 PAPER = {"improved-apf": (32.12, 2.1), "improved-apf-rs": (20.06, 3.6)}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("scenario", nargs="?", default=str(DEFAULT))
+    ap.add_argument("scenario", nargs="?", default=DEFAULT)
     ap.add_argument("--repeat", type=int, default=50)
     args = ap.parse_args()
     scn = load_scenario(args.scenario)

@@ -9,14 +9,14 @@ Three figures, measured side by side in this one run on this machine:
 3. rendering rate (frames/s) at 640x480 of the paper-like world, bare and
    with the plan overlays and rangefinder rays (target >= 30 frames/s).
 
-Usage: ``python scripts/benchmark_sim.py [--skip-render]``
+Usage: ``python scripts/benchmark_sim.py [--skip-render]``. The scenarios are the
+packaged examples (``paper_like``, ``dynamic``, ``traps``), found by name.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -25,11 +25,9 @@ from apf_mujoco.planning.scenario import load_scenario
 from apf_mujoco.sim.episode import run_episode
 from apf_mujoco.sim.scene import build_scene
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "scenarios"
-
 
 def real_time_factor() -> None:
-    scn = load_scenario(SHARED / "paper_like.yaml")
+    scn = load_scenario("paper_like")
     print("1. real-time factor, paper-like cases, improved-apf-rs, headless")
     print(f"{'case':<6} {'ok':<4} {'sim s':>6} {'wall s':>7} {'RTF':>6}")
     sims, walls = [], []
@@ -57,8 +55,8 @@ def replanning() -> None:
         f"{'median':>7} {'p95':>7} {'worst':>7}"
     )
     medians = []
-    for file, names in (("dynamic.yaml", None), ("traps.yaml", ["u-trap-unknown"])):
-        scn = load_scenario(SHARED / file)
+    for file, names in (("dynamic", None), ("traps", ["u-trap-unknown"])):
+        scn = load_scenario(file)
         for case in scn.cases:
             if names and case.name not in names:
                 continue
@@ -77,7 +75,7 @@ def replanning() -> None:
 def rendering(frames: int = 150) -> None:
     from apf_mujoco.sim.render import EpisodeRenderer
 
-    scn = load_scenario(SHARED / "paper_like.yaml")
+    scn = load_scenario("paper_like")
     case = scn.case("c2")
     scene = build_scene(scn, case)
     plan = plan_case(scn, case)

@@ -6,6 +6,10 @@ Writes into ``out/demo/`` (or ``--out``):
 * ``results.json``  -- every case driven in MuJoCo (SCENARIO.md result records);
 * ``episode.mp4``   -- one case rendered offscreen (OSMesa) with plan overlays;
 * ``episode.png``   -- that case's driven path over the planned one.
+
+``--scenario`` is a packaged example's name (``paper_like``, ``traps``,
+``dynamic``, ``unreachable``; default ``paper_like``) or a scenario file, so the
+demo runs with nothing beside the repository.
 """
 
 from __future__ import annotations
@@ -14,14 +18,17 @@ import argparse
 import sys
 from pathlib import Path
 
+from apf_mujoco import scenarios
 from apf_mujoco.cli import main as cli
-
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "scenarios"
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenario", default=str(SHARED / "paper_like.yaml"))
+    ap.add_argument(
+        "--scenario",
+        default="paper_like",
+        help=f"a packaged example ({', '.join(scenarios.names())}) or a scenario file",
+    )
     ap.add_argument("--video-case", default="c2", help="case to render as a video")
     ap.add_argument("--out", default="out/demo")
     args = ap.parse_args()

@@ -7,12 +7,15 @@ import subprocess
 import sys
 
 import pytest
+import yaml
 from conftest import RESULT_FIELDS, scenario_path
 
 from apf_mujoco.cli import main
+from apf_mujoco.planning.scenario import load_scenario
 
 
 def test_plan_writes_results_json_and_exits_0(tmp_path, capsys):
+    scenario = load_scenario(scenario_path("paper_like"))
     out = tmp_path / "sub" / "r.json"
     code = main(
         [
@@ -34,7 +37,7 @@ def test_plan_writes_results_json_and_exits_0(tmp_path, capsys):
     for r in rows:
         assert r.keys() >= RESULT_FIELDS
         assert r["success"] is True and r["collided"] is False and r["reason"] == ""
-        assert r["path"][0] == pytest.approx(list({"c1": (4, 19), "c3": (2, 10)}[r["case"]]))
+        assert r["path"][0] == pytest.approx(list(scenario.case(r["case"]).start))
         assert r["path_length"] > 0
     assert not list(out.parent.glob(".*"))  # no temporary file left behind
 
@@ -70,12 +73,14 @@ def test_unreachable_exit_1(capsys):
         (["plan", "{scn}", "--case", "nope"], "no case named 'nope'"),
         (["plan", "{scn}", "--planner", "astar"], "--planner"),
         (["plan", "{scn}", "--json", "/proc/forbidden/r.json"], "--json"),
-        (["plan", "{scn}", "--json", "{tmp}"], "is a directory"),
+        (["plan", "{scn}", "--json", "{tmp}"], "has no file extension"),
+        (["plan", "{scn}", "--json", "{tmp}/d.json"], "is a directory"),
         (["plan"], "scenario"),
         (["frobnicate"], "invalid choice"),
     ],
 )
 def test_bad_input_exit_2_one_clear_message(argv, needle, tmp_path, capsys):
+    (tmp_path / "d.json").mkdir()
     argv = [a.format(scn=scenario_path("traps"), tmp=tmp_path) for a in argv]
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -85,10 +90,10 @@ def test_bad_input_exit_2_one_clear_message(argv, needle, tmp_path, capsys):
 
 
 def test_bad_scenario_file_names_the_field(tmp_path, capsys):
+    data = yaml.safe_load(scenario_path("traps").read_text())
+    data["cases"][0]["goal"] = data["obstacles"][0]["center"]  # a goal inside obstacle 0
     bad = tmp_path / "bad.yaml"
-    bad.write_text(
-        scenario_path("traps").read_text().replace("goal: [9.0, 4.0]", "goal: [5.0, 4.0]")
-    )
+    bad.write_text(yaml.safe_dump(data))
     assert main(["plan", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "bad.yaml" in err and "cases[0].goal" in err and "obstacles[0]" in err

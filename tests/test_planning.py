@@ -1,11 +1,14 @@
-"""Planning core on the shared scenarios (issue: planning core, 'Must show')."""
+"""Planning core on the packaged example scenarios (issue: planning core, 'Must show').
+
+The contract files of ``../shared/scenarios`` are planned in ``test_contract.py``.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from checks import length, path_segment_clearances, segment_cspace_clearance
-from conftest import known_cases, shared_scenario
+from conftest import example_scenario, known_cases
 
 from apf_mujoco.planning.planners import PLANNERS, PlannerError, plan, plan_case
 from apf_mujoco.planning.world import WorldView
@@ -14,7 +17,7 @@ STATIC_CASES = known_cases("paper_like") + known_cases("traps")
 
 
 def _plan(scn_name: str, case_name: str, planner: str):
-    scn = shared_scenario(scn_name)
+    scn = example_scenario(scn_name)
     case = scn.case(case_name)
     return scn, case, plan_case(scn, case, planner)
 
@@ -52,12 +55,18 @@ def test_rs_shortcuts_keep_d0_or_are_apf_segments(scn_name, case_name):
             assert segment_cspace_clearance(a, b, scn) >= D0 - 1e-9, (ia, ib)
 
 
+STUCK = {"local_minimum", "oscillation"}
+
+
 @pytest.mark.parametrize(
     ("case_name", "reasons"),
     [
-        ("collinear", {"local_minimum", "oscillation"}),
-        ("u-trap", {"local_minimum", "oscillation"}),
+        ("collinear", STUCK),
+        ("u-trap", STUCK),
+        ("circle-head-on", STUCK),
         ("goal-near-obstacle", {"non_reachable_target"}),
+        ("narrow-passage", STUCK),
+        ("vertex", STUCK),
     ],
 )
 def test_traditional_apf_fails_where_the_paper_says(case_name, reasons):
@@ -69,17 +78,53 @@ def test_traditional_apf_fails_where_the_paper_says(case_name, reasons):
     assert path_segment_clearances(res.path, scn).min() >= -1e-9
 
 
+def test_trap_cases_are_the_traps_their_names_say(traps):
+    """Measured independently (shapely): what each trap case is built to exercise."""
+    p = traps.params
+    for name in ("collinear", "u-trap", "circle-head-on", "vertex"):
+        case = traps.case(name)
+        # the straight line to the goal runs into an obstacle
+        assert segment_cspace_clearance(case.start, case.goal, traps) < 0, name
+    # the goal lies within d_ob of an obstacle: only eqs. (19)-(20) let the robot arrive
+    near = traps.case("goal-near-obstacle")
+    assert 0 < segment_cspace_clearance(near.goal, near.goal, traps) <= p.d_ob
+    # the narrow passage is free on the straight line, but closer than rho0 on both sides
+    narrow = traps.case("narrow-passage")
+    assert 0 < segment_cspace_clearance(narrow.start, narrow.goal, traps) < p.rho0
+    assert traps.case("u-trap-unknown").knowledge == "unknown"
+    u, uu = traps.case("u-trap"), traps.case("u-trap-unknown")
+    assert (u.start, u.goal) == (uu.start, uu.goal)
+
+
 def test_improved_apf_solves_the_traps_that_defeat_apf(traps):
-    for name in ("collinear", "u-trap", "goal-near-obstacle"):
+    for name in ("collinear", "u-trap", "circle-head-on", "goal-near-obstacle", "vertex"):
         res = plan_case(traps, traps.case(name), "improved-apf")
         assert res.success, (name, res.reason)
-    # the U-trap and the collinear box are escaped by wall-following
-    assert plan_case(traps, traps.case("u-trap"), "improved-apf").wall_follows >= 1
+    # the U-trap and the collinear wall are escaped by wall-following
+    for name in ("u-trap", "collinear"):
+        assert plan_case(traps, traps.case(name), "improved-apf").wall_follows >= 1, name
+
+
+def test_paper_like_cases_mix_apf_failures_and_wall_following(paper_like):
+    """As in the paper's Fig. 13 set: the traditional APF fails on about half of
+    the ten cases, the improved APF solves all ten, by wall-following on several."""
+    cases = paper_like.cases
+    assert len(cases) == 10
+    apf = {c.name: plan_case(paper_like, c, "apf") for c in cases}
+    failed = sorted(n for n, r in apf.items() if not r.success)
+    assert 3 <= len(failed) <= 7, failed
+    assert {apf[n].reason for n in failed} <= STUCK | {"non_reachable_target"}
+    improved = {c.name: plan_case(paper_like, c, "improved-apf") for c in cases}
+    assert all(r.success for r in improved.values())
+    followed = sorted(n for n, r in improved.items() if r.wall_follows > 0)
+    assert len(followed) >= 3, followed
+    # wall-following is what gets it out where the traditional APF is stuck
+    assert {n for n in failed if apf[n].reason in STUCK} & set(followed)
 
 
 @pytest.mark.parametrize("planner", PLANNERS)
 def test_unreachable_goal_fails_promptly(planner):
-    scn = shared_scenario("unreachable")
+    scn = example_scenario("unreachable")
     case = scn.case("walled-in")
     res = plan_case(scn, case, planner)
     assert not res.success
@@ -91,7 +136,7 @@ def test_unreachable_goal_fails_promptly(planner):
 
 @pytest.mark.parametrize("planner", PLANNERS)
 def test_determinism_bit_for_bit(planner):
-    scn = shared_scenario("paper_like")
+    scn = example_scenario("paper_like")
     for case in scn.cases[:4]:
         a = plan_case(scn, case, planner)
         # a fresh world view (no caches) must give the very same bits
@@ -125,7 +170,7 @@ def test_unknown_planner_name_is_rejected(paper_like):
         ((float("nan"), 1.0), (5.0, 5.0), "start: not finite"),
         ((1.0, 1.0), (float("inf"), 5.0), "goal: not finite"),
         ((-1.0, 1.0), (5.0, 5.0), "start (-1, 1) is outside the world"),
-        ((1.0, 1.0), (8.0, 10.0), "goal (8, 10) is inside an obstacle"),
+        ((1.0, 1.0), (10.0, 10.0), "goal (10, 10) is inside an obstacle"),  # the diamond
         ((1.0, 1.0, 2.0), (5.0, 5.0), "start: expected (x, y)"),
         (("a", 1.0), (5.0, 5.0), "start: expected (x, y) numbers"),
     ],

@@ -187,3 +187,86 @@ def test_main_writes_figure(tmp_path, capsys):
     _read_png(out)
     assert str(out) in capsys.readouterr().out
     assert plotting.main([str(tmp_path / "missing.yaml"), str(out)]) == 2
+
+
+# ------------------------------------------------------------------------ formats
+
+FORMAT_MAGIC = {
+    ".png": lambda b: b.startswith(PNG_MAGIC),
+    ".jpg": lambda b: b.startswith(b"\xff\xd8\xff"),
+    ".JPEG": lambda b: b.startswith(b"\xff\xd8\xff"),
+    ".pdf": lambda b: b.startswith(b"%PDF"),
+    ".svg": lambda b: b"<svg" in b[:1000],
+}
+
+
+@pytest.mark.parametrize("ext", sorted(FORMAT_MAGIC))
+def test_the_extension_picks_the_format(ext, tmp_path):
+    out = plotting.plot_parameter_study(
+        [1.0, 2.0], {"s": [1.0, 3.0]}, tmp_path / f"f{ext}", xlabel="x", ylabel="y", title="t"
+    )
+    assert FORMAT_MAGIC[ext](out.read_bytes())
+    _no_leftovers(tmp_path, {f"f{ext}"})
+
+
+def test_vector_formats_are_reproducible(tmp_path):
+    """No timestamps in PDF/SVG: the same figure gives the same bytes."""
+    for ext in (".pdf", ".svg"):
+        a, b = (
+            plotting.plot_parameter_study(
+                [1.0, 2.0],
+                {"s": [1.0, 3.0]},
+                tmp_path / f"{n}{ext}",
+                xlabel="",
+                ylabel="",
+                title="",
+            ).read_bytes()
+            for n in ("a", "b")
+        )
+        assert a == b
+
+
+@pytest.mark.parametrize("name", ["f.gif", "f", "f.png.txt", "f.mp4"])
+def test_an_unknown_extension_fails_before_drawing(name, tmp_path, monkeypatch):
+    from apf_mujoco.output import OutputError
+
+    def no_drawing(*args, **kwargs):
+        raise AssertionError("drew a figure")
+
+    monkeypatch.setattr(plotting, "_new_figure", no_drawing)
+    scn = shared_scenario("traps")
+    case = scn.case("vertex")
+    with pytest.raises(OutputError, match=r"use one of \.png, \.jpg, \.jpeg, \.pdf, \.svg"):
+        plotting.plot_episode(scn, case, [case.start, case.goal], None, None, tmp_path / name)
+    with pytest.raises(OutputError, match="plot path"):
+        plotting.plot_bar_per_case(["a"], {"s": [1.0]}, tmp_path / name, ylabel="", title="")
+    assert not any(tmp_path.iterdir())
+
+
+def test_without_matplotlib_one_error_names_the_plot_extra(tmp_path):
+    code = (
+        "import sys; sys.modules['matplotlib'] = None\n"
+        "from apf_mujoco.extras import MissingExtraError\n"
+        "from apf_mujoco.bench import plotting\n"  # importing needs no extra
+        "try:\n"
+        f"    plotting.plot_bar_per_case(['a'], {{'s': [1.0]}}, {str(tmp_path / 'x.png')!r},"
+        " ylabel='', title='')\n"
+        "except MissingExtraError as e:\n"
+        "    print(e)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert "pip install 'apf-mujoco[plot]'" in out.stdout
+    assert not any(tmp_path.iterdir())
+
+
+def test_main_checks_the_output_before_planning(tmp_path, capsys):
+    from conftest import scenario_path
+
+    assert plotting.main([str(scenario_path("traps")), str(tmp_path / "x.gif")]) == 2
+    err = capsys.readouterr().err
+    assert "unsupported extension '.gif'" in err and len(err.strip().splitlines()) == 1
+    out = tmp_path / "traps.svg"
+    assert plotting.main([str(scenario_path("traps")), str(out), "--case", "vertex"]) == 0
+    assert b"<svg" in out.read_bytes()[:1000]

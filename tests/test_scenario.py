@@ -1,4 +1,5 @@
-"""Tests for apf_mujoco.planning.scenario: the shared scenario files, validation and motion."""
+"""Tests for apf_mujoco.planning.scenario: the scenario files (packaged examples and,
+when beside the repository, the contract's), validation and motion."""
 
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ from typing import Any
 
 import pytest
 import yaml
+from conftest import EXAMPLE_DIR, NO_CONTRACT_REASON, contract_files
 
+from apf_mujoco import scenarios
 from apf_mujoco.planning.scenario import (
     Box,
     Case,
@@ -28,9 +31,6 @@ from apf_mujoco.planning.scenario import (
     load_scenario,
     scenario_from_dict,
 )
-
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "shared" / "scenarios"
-SHARED_FILES = ("paper_like.yaml", "dynamic.yaml", "traps.yaml", "unreachable.yaml")
 
 NAN = float("nan")
 INF = float("inf")
@@ -102,72 +102,144 @@ def _box_edge_point(distance: float) -> list[float]:
     return [box["center"][0] + r * math.cos(yaw), box["center"][1] + r * math.sin(yaw)]
 
 
-# ------------------------------------------------------------------ the shared files
+# ------------------------------------------------------------------ the scenario files
+# The packaged examples (apf_mujoco/scenarios, found by name) always; the contract
+# files of ../shared/scenarios only when they are beside the repository.
+
+#: The case names of each packaged example: the names of the contract's files.
+EXAMPLE_CASES = {
+    "dynamic": ["d1", "d2", "d3", "partial", "unknown-static", "unknown-dynamic"],
+    "paper_like": [f"c{i}" for i in range(1, 11)],
+    "traps": [
+        "collinear",
+        "u-trap",
+        "circle-head-on",
+        "goal-near-obstacle",
+        "narrow-passage",
+        "vertex",
+        "u-trap-unknown",
+    ],
+    "unreachable": ["walled-in"],
+}
+CONTRACT_FILES = contract_files()
+_CONTRACT_PARAMS = [pytest.param(p, id=p.name) for p in CONTRACT_FILES] or [
+    pytest.param(None, id="contract", marks=pytest.mark.skip(reason=NO_CONTRACT_REASON))
+]
 
 
-def test_shared_scenario_dir_exists() -> None:
-    assert SCENARIO_DIR.is_dir(), f"missing {SCENARIO_DIR}"
-    assert sorted(p.name for p in SCENARIO_DIR.glob("*.yaml")) == sorted(SHARED_FILES)
+def _example(name: str) -> Path:
+    path = scenarios.path(name)
+    assert path is not None, f"{name} is not packaged"
+    return path
 
 
-@pytest.mark.parametrize("name", SHARED_FILES)
-def test_shared_scenario_loads(name: str) -> None:
-    scenario = load_scenario(SCENARIO_DIR / name)
-    assert scenario.source == str(SCENARIO_DIR / name)
+def test_example_scenarios_are_packaged() -> None:
+    assert scenarios.names() == tuple(sorted(EXAMPLE_CASES))
+    assert sorted(p.name for p in EXAMPLE_DIR.glob("*.yaml")) == [
+        f"{n}.yaml" for n in sorted(EXAMPLE_CASES)
+    ]
+    for name in EXAMPLE_CASES:
+        assert _example(name) == EXAMPLE_DIR / f"{name}.yaml"
+        assert scenarios.path(f"{name}.yaml") == _example(name)
+    assert scenarios.path("no-such-scenario") is None
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLE_CASES))
+def test_example_scenario_loads(name: str) -> None:
+    path = _example(name)
+    scenario = load_scenario(path)
+    assert scenario.source == str(path)
+    assert [c.name for c in scenario.cases] == EXAMPLE_CASES[name]
+    # a bare packaged name loads the same scenario
+    assert dataclasses.replace(load_scenario(name), source=scenario.source) == scenario
+    # each file opens with a comment saying what it shows
+    first = path.read_text(encoding="utf-8").splitlines()[0]
+    assert first.startswith("# ") and len(first) > 20, first
+
+
+@pytest.mark.parametrize("path", _CONTRACT_PARAMS)
+def test_contract_scenario_loads(path: Path) -> None:
+    scenario = load_scenario(path)
+    assert scenario.source == str(path)
     assert scenario.cases
     assert len({c.name for c in scenario.cases}) == len(scenario.cases)
 
 
+@pytest.mark.parametrize("path", _CONTRACT_PARAMS)
+def test_example_has_the_contract_files_case_names(path: Path) -> None:
+    """Our own example of the same name exercises the same cases as the contract file."""
+    if path.stem not in EXAMPLE_CASES:
+        pytest.skip(f"no packaged example named {path.stem}")
+    contract = load_scenario(path)
+    example = load_scenario(_example(path.stem))
+    assert example.name == contract.name
+    assert [c.name for c in example.cases] == [c.name for c in contract.cases]
+    assert [c.knowledge for c in example.cases] == [c.knowledge for c in contract.cases]
+
+
 def test_paper_like_values() -> None:
-    s = load_scenario(SCENARIO_DIR / "paper_like.yaml")
+    s = load_scenario(_example("paper_like"))
     assert s.name == "paper-like"
     assert s.world_size == (20.0, 20.0)
     assert len(s.cases) == 10
-    assert len(s.obstacles) == 11
+    assert len(s.obstacles) == 12
     assert s.moving_obstacles == ()
     # Omitted sections take the defaults, which for params are the paper's Table 1.
     assert s.params == Params(k=0.3, d=3.0, eta=2.0, rho0=0.5, d_ob=0.4, d_gr=0.6, D0=0.2, step=0.1)
     assert s.robot == Robot(radius=0.2, max_speed=1.0)
     assert s.sensing == Sensing(range=3.0, rays=72)
-    assert s.obstacles[0] == Box(center=(8.0, 10.0), size=(3.0, 0.8), yaw=0.42)
-    assert s.obstacles[2] == Cylinder(center=(11.5, 7.0), radius=1.2)
+    # a mix of boxes, some rotated, and cylinders (Fig. 13)
+    boxes = [o for o in s.obstacles if isinstance(o, Box)]
+    assert len([b for b in boxes if b.yaw != 0.0]) >= 3
+    assert len([o for o in s.obstacles if isinstance(o, Cylinder)]) >= 3
+    assert s.obstacles[0] == Box(center=(10.0, 10.0), size=(2.4, 2.4), yaw=0.785)
+    assert s.obstacles[2] == Cylinder(center=(4.0, 7.0), radius=1.3)
     c1 = s.case("c1")
-    assert c1 == Case(name="c1", start=(4.0, 19.0), goal=(12.0, 1.0))
+    assert c1 == Case(name="c1", start=(1.0, 1.0), goal=(19.0, 19.0))
     assert c1.knowledge == "known"
     assert c1.target_motion is None
     assert c1.time_limit == 120.0
-    assert [c.name for c in s.cases] == [f"c{i}" for i in range(1, 11)]
+    assert all(c.knowledge == "known" and c.target_motion is None for c in s.cases)
 
 
 def test_dynamic_values() -> None:
-    s = load_scenario(SCENARIO_DIR / "dynamic.yaml")
-    assert len(s.obstacles) == 9
-    (mover,) = s.moving_obstacles
-    assert mover.shape == Cylinder(center=(6.0, 12.5), radius=0.5)
-    assert mover.motion == PathMotion(path=((6.0, 12.5), (11.0, 12.5)), speed=0.3, loop=True)
-    d1 = s.case("d1")
-    assert d1.target_motion is not None
-    assert d1.target_motion.path[0] == d1.goal
-    assert d1.target_motion.loop is False
+    s = load_scenario(_example("dynamic"))
+    assert len(s.obstacles) == 12
+    disc, box = s.moving_obstacles
+    assert disc.shape == Cylinder(center=(7.0, 5.5), radius=0.5)
+    assert disc.motion == PathMotion(path=((7.0, 5.5), (7.0, 9.0)), speed=0.3, loop=True)
+    assert box.shape == Box(center=(12.5, 8.6), size=(0.6, 0.6), yaw=0.0)
+    for name in ("d1", "d2", "d3"):
+        d = s.case(name)
+        assert d.knowledge == "known"
+        assert d.target_motion is not None
+        assert d.target_motion.path[0] == d.goal
+        assert d.target_motion.loop is False
     assert s.case("partial").knowledge == "partial"
+    assert s.case("partial").target_motion is not None
     assert s.case("unknown-static").knowledge == "unknown"
     assert s.case("unknown-static").target_motion is None
+    assert s.case("unknown-dynamic").knowledge == "unknown"
+    assert s.case("unknown-dynamic").target_motion is not None
+    assert {c.time_limit for c in s.cases} == {60.0}
 
 
 def test_traps_and_unreachable_values() -> None:
-    traps = load_scenario(SCENARIO_DIR / "traps.yaml")
+    traps = load_scenario(_example("traps"))
+    assert traps.world_size == (20.0, 20.0)
     assert len(traps.cases) == 7
     assert traps.case("u-trap-unknown").knowledge == "unknown"
-    walled = load_scenario(SCENARIO_DIR / "unreachable.yaml")
-    assert walled.world_size == (10.0, 10.0)
+    assert all(c.knowledge == "known" for c in traps.cases[:-1])
+    walled = load_scenario(_example("unreachable"))
+    assert walled.world_size == (12.0, 12.0)
     # Valid input even though the goal is walled in.
-    assert walled.case("walled-in").time_limit == 60.0
+    assert walled.case("walled-in").time_limit == 40.0
 
 
-@pytest.mark.parametrize("name", SHARED_FILES)
+@pytest.mark.parametrize("name", sorted(EXAMPLE_CASES))
 def test_json_equals_yaml(tmp_path: Path, name: str) -> None:
-    yaml_file = SCENARIO_DIR / name
-    json_file = tmp_path / (Path(name).stem + ".json")
+    yaml_file = _example(name)
+    json_file = tmp_path / f"{name}.json"
     json_file.write_text(json.dumps(yaml.safe_load(yaml_file.read_text())), encoding="utf-8")
     from_yaml = load_scenario(yaml_file)
     from_json = load_scenario(json_file)
@@ -786,8 +858,8 @@ def test_moving_obstacle_shape_at() -> None:
 
 
 def test_loaded_moving_obstacle_starts_at_path_start() -> None:
-    s = load_scenario(SCENARIO_DIR / "dynamic.yaml")
-    mover = s.moving_obstacles[0]
+    s = load_scenario(EXAMPLE_DIR / "dynamic.yaml")
+    mover = s.moving_obstacles[0]  # (7, 5.5) -> (7, 9) and back at 0.3 m/s
     assert mover.shape_at(0.0) == mover.shape
-    assert mover.shape_at(5.0 / 0.3).center == pytest.approx((11.0, 12.5))
-    assert mover.shape_at(10.0 / 0.3).center == pytest.approx((6.0, 12.5))
+    assert mover.shape_at(3.5 / 0.3).center == pytest.approx((7.0, 9.0))
+    assert mover.shape_at(7.0 / 0.3).center == pytest.approx((7.0, 5.5))

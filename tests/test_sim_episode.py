@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import RESULT_FIELDS, shared_scenario
+from conftest import RESULT_FIELDS, example_scenario
 
 from apf_mujoco.planning.planners import PlanResult
 from apf_mujoco.planning.scenario import scenario_from_dict
@@ -40,7 +40,7 @@ def _world(moving=(), time_limit=60.0, start=(1.0, 2.0), goal=(9.0, 2.0)):
 
 
 def test_known_case_reaches_the_goal():
-    scn = shared_scenario("paper_like")
+    scn = example_scenario("paper_like")
     case = scn.case("c3")
     res = run_episode(scn, case)
     assert res.success and not res.collided and res.reason == ""
@@ -66,7 +66,7 @@ def test_known_case_reaches_the_goal():
 
 
 def test_unreachable_case_fails_without_driving():
-    scn = shared_scenario("unreachable")
+    scn = example_scenario("unreachable")
     res = run_episode(scn, scn.cases[0])
     assert not res.success and not res.collided
     assert res.reason == "unreachable"
@@ -110,7 +110,7 @@ def test_moving_obstacle_hits_a_waiting_robot():
 
 
 def test_moving_target_and_obstacles_follow_their_motions():
-    scn = shared_scenario("dynamic")
+    scn = example_scenario("dynamic")
     case = dataclasses.replace(scn.case("d1"), time_limit=3.0)
     seen = []
 
@@ -151,7 +151,7 @@ def test_control_hook_can_replan():
 
 
 def test_episodes_are_deterministic_and_checked():
-    scn = shared_scenario("traps")
+    scn = example_scenario("traps")
     case = scn.case("vertex")
     a = run_episode(scn, case)
     b = run_episode(scn, case)

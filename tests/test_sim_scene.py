@@ -7,12 +7,22 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from conftest import SCENARIO_DIR
+from conftest import EXAMPLE_DIR, NO_CONTRACT_REASON, contract_files
 
 from apf_mujoco.planning.scenario import Box, Cylinder, load_scenario, scenario_from_dict
 from apf_mujoco.sim.scene import OBSTACLE_HEIGHT, RAY_HEIGHT, build_scene
 
-SCENARIO_FILES = sorted(SCENARIO_DIR.glob("*.yaml"))
+EXAMPLE_FILES = sorted(EXAMPLE_DIR.glob("*.yaml"))
+#: The contract files of ../shared/scenarios, when they are beside the repository.
+CONTRACT_FILES = contract_files()
+SCENARIO_FILES = [
+    *(pytest.param(p, id=f"example-{p.stem}") for p in EXAMPLE_FILES),
+    *(pytest.param(p, id=f"contract-{p.stem}") for p in CONTRACT_FILES),
+]
+if not CONTRACT_FILES:
+    SCENARIO_FILES.append(
+        pytest.param(None, id="contract", marks=pytest.mark.skip(reason=NO_CONTRACT_REASON))
+    )
 
 
 def _custom(**overrides):
@@ -46,12 +56,12 @@ def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, n: int) -> list[str]:
     return [mujoco.mj_id2name(model, obj, i) or "" for i in range(n)]
 
 
-def test_shared_scenario_files_exist():
-    assert len(SCENARIO_FILES) >= 4
+def test_example_scenario_files_exist():
+    assert [p.stem for p in EXAMPLE_FILES] == ["dynamic", "paper_like", "traps", "unreachable"]
 
 
-@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
-def test_builds_every_shared_scenario(path):
+@pytest.mark.parametrize("path", SCENARIO_FILES)
+def test_builds_every_scenario_file(path):
     scn = load_scenario(path)
     case = scn.cases[0]
     scene = build_scene(scn, case)

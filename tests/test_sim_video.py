@@ -2,13 +2,25 @@
 
 from __future__ import annotations
 
-import imageio.v2 as imageio
+import subprocess
+import sys
+
+import mujoco
 import numpy as np
 import pytest
 
+from apf_mujoco.output import OutputError
 from apf_mujoco.planning.scenario import scenario_from_dict
-from apf_mujoco.sim.render import APF_RGBA, RS_RGBA, EpisodeRenderer, record_episode
-from apf_mujoco.sim.scene import build_scene
+from apf_mujoco.sim.render import (
+    APF_RGBA,
+    RS_RGBA,
+    EpisodeRenderer,
+    VideoWriter,
+    record_episode,
+)
+from apf_mujoco.sim.scene import OFFSCREEN_SIZE, WALL_THICKNESS, build_scene
+
+imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")  # the video extra
 
 # A small world: the robot drives 4 m to the right past one box, quickly.
 SMALL = {
@@ -21,9 +33,11 @@ SMALL = {
 
 
 def _frames(path):
-    reader = imageio.get_reader(str(path))
+    reader = imageio_ffmpeg.read_frames(str(path))
     try:
-        frames = [np.asarray(f) for f in reader]
+        meta = next(reader)
+        w, h = meta["size"]
+        frames = [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader]
     finally:
         reader.close()
     return frames
@@ -97,8 +111,68 @@ def test_bad_render_settings_are_clear_errors():
     scene = build_scene(scn, scn.cases[0])
     with pytest.raises(ValueError, match="camera must be one of"):
         EpisodeRenderer(scene, camera="side")
-    with pytest.raises(ValueError, match="outside 16x16"):
-        EpisodeRenderer(scene, width=4000, height=3000)
+    with pytest.raises(
+        ValueError, match=r"width 5000 is not an even number of pixels in 16\.\.4096"
+    ):
+        EpisodeRenderer(scene, width=5000, height=3000)
+    with pytest.raises(ValueError, match="height 241 is not an even number"):
+        EpisodeRenderer(scene, width=320, height=241)
+
+
+def test_frames_larger_than_the_default_offscreen_buffer():
+    """The offscreen framebuffer grows to the requested frame size."""
+    scn = scenario_from_dict(SMALL, "small.yaml")
+    scene = build_scene(scn, scn.cases[0])
+    w, h = OFFSCREEN_SIZE[0] + 320, OFFSCREEN_SIZE[1] + 240
+    with EpisodeRenderer(scene, width=w, height=h) as r:
+        frame = r.render()
+    assert frame.shape == (h, w, 3)
+    assert scene.model.vis.global_.offwidth >= w and scene.model.vis.global_.offheight >= h
+    assert frame.std() > 5  # a picture, not a blank buffer
+
+
+@pytest.mark.parametrize(("width", "height"), [(240, 320), (640, 480), (640, 160)])
+def test_top_down_camera_shows_the_whole_world_at_any_aspect(width, height):
+    scn = scenario_from_dict(SMALL, "small.yaml")
+    scene = build_scene(scn, scn.cases[0])
+    with EpisodeRenderer(scene, width=width, height=height):
+        cam = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_CAMERA, "top_down")
+        visible_h = float(scene.model.cam_fovy[cam])  # orthographic: metres
+    visible_w = visible_h * width / height
+    world_w, world_h = scn.world_size
+    assert visible_w >= world_w + 2 * WALL_THICKNESS
+    assert visible_h >= world_h + 2 * WALL_THICKNESS
+
+
+def test_video_writer_checks_before_writing(tmp_path):
+    with pytest.raises(OutputError, match=r"unsupported extension '\.avi'"):
+        VideoWriter(tmp_path / "v.avi")
+    with pytest.raises(OutputError, match="no file extension"):
+        VideoWriter(tmp_path / "v")
+    with pytest.raises(OutputError, match="frame rate 0"):
+        VideoWriter(tmp_path / "v.mp4", fps=0)
+    assert not any(tmp_path.iterdir())
+    # an odd frame size fails at the first frame and leaves nothing behind
+    with pytest.raises(OutputError, match="width 33"), VideoWriter(tmp_path / "v.mp4") as vw:
+        vw.append(np.zeros((32, 33, 3), np.uint8))
+    assert not any(tmp_path.iterdir())
+
+
+def test_video_writer_without_the_video_extra(tmp_path):
+    code = (
+        "import sys; sys.modules['imageio_ffmpeg'] = None\n"
+        "from apf_mujoco.extras import MissingExtraError\n"
+        "from apf_mujoco.sim.render import VideoWriter\n"  # importing needs no extra
+        "try:\n"
+        f"    VideoWriter({str(tmp_path / 'v.mp4')!r})\n"
+        "except MissingExtraError as e:\n"
+        "    print(e)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert "pip install 'apf-mujoco[video]'" in out.stdout
+    assert not any(tmp_path.iterdir())
 
 
 def test_missing_offscreen_gl_is_one_clear_error(tmp_path):

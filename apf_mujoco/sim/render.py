@@ -4,9 +4,15 @@
 the scene from the simulation, adds overlay geoms to the
 :class:`mujoco.MjvScene` -- the improved-APF points (blue), the RS path (red),
 the target's trail (orange) and optionally the rangefinder rays and hits --
-and renders it. :class:`VideoWriter` streams frames to an MP4 through
-imageio-ffmpeg (which ships its own ffmpeg), into a temporary file renamed
-when complete, so a failed render never leaves half a video.
+and renders it. :class:`VideoWriter` streams frames to an MP4 (H.264, yuv420p)
+through imageio-ffmpeg (which ships its own ffmpeg; the ``video`` extra), into a
+temporary file renamed when complete, so a failed render never leaves half a video.
+
+Frame sizes: width and height are even numbers of pixels within
+:data:`apf_mujoco.output.VIDEO_SIDE` (16..4096); the model's offscreen
+framebuffer is grown to the requested size when it is smaller, and the
+top-down camera is fitted to the frame's aspect ratio. Frame rates lie within
+:data:`apf_mujoco.output.VIDEO_FPS` (1..240).
 
 Headless machines: importing :mod:`apf_mujoco.sim` selects OSMesa
 (``MUJOCO_GL=osmesa``) when there is no display and the user chose no backend.
@@ -21,8 +27,15 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from apf_mujoco.output import AtomicFile
-from apf_mujoco.sim.scene import OFFSCREEN_SIZE, Scene
+from apf_mujoco.extras import require
+from apf_mujoco.output import (
+    VIDEO_FORMATS,
+    AtomicFile,
+    check_fps,
+    check_frame_size,
+    output_format,
+)
+from apf_mujoco.sim.scene import WALL_THICKNESS, Scene
 
 CAMERAS = ("top_down", "tracking")
 _CAMERA_NAMES = {"top_down": "top_down", "tracking": "robot/tracking"}
@@ -50,6 +63,25 @@ def _gl_help() -> str:
     )
 
 
+def _check_camera(camera: str) -> None:
+    if camera not in CAMERAS:
+        raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, not {camera!r}")
+
+
+def _fit_top_down(scene: Scene, aspect: float) -> None:
+    """Make the orthographic top-down camera show the whole world at this aspect ratio.
+
+    ``fovy`` of an orthographic camera is the visible height in metres; the
+    world and its border walls, plus a margin, must fit both ways.
+    """
+    cam = mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_CAMERA, "top_down")
+    if cam < 0:
+        return
+    w, h = scene.scenario.world_size
+    margin = 2.0 * WALL_THICKNESS + 0.4
+    scene.model.cam_fovy[cam] = max(h + margin, (w + margin) / aspect)
+
+
 class EpisodeRenderer:
     """Renders frames of a :class:`Scene` with overlays. Close it (or use ``with``)."""
 
@@ -63,18 +95,19 @@ class EpisodeRenderer:
         show_rays: bool = False,
         antialias: bool = False,
     ) -> None:
-        if camera not in CAMERAS:
-            raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, not {camera!r}")
-        if not (16 <= width <= OFFSCREEN_SIZE[0] and 16 <= height <= OFFSCREEN_SIZE[1]):
-            raise ValueError(
-                f"resolution {width}x{height} is outside 16x16..{OFFSCREEN_SIZE[0]}x"
-                f"{OFFSCREEN_SIZE[1]} (the model's offscreen buffer)"
-            )
+        _check_camera(camera)
+        check_frame_size(width, height)
         self.scene = scene
         self.camera = _CAMERA_NAMES[camera]
         self.show_rays = show_rays
+        model = scene.model
         # Multisampling costs OSMesa (software GL) 4x in fill rate: off unless asked.
-        scene.model.vis.quality.offsamples = 4 if antialias else 0
+        model.vis.quality.offsamples = 4 if antialias else 0
+        # mujoco.Renderer needs an offscreen framebuffer at least as large as the frame.
+        model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
+        model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
+        if camera == "top_down":
+            _fit_top_down(scene, width / height)
         try:
             with warnings.catch_warnings():  # GLFW's own warnings would only add noise
                 warnings.simplefilter("ignore")
@@ -193,42 +226,73 @@ class EpisodeRenderer:
 
 
 class VideoWriter:
-    """MP4 writer (H.264 via imageio-ffmpeg) into a temp file, renamed on :meth:`close`."""
+    """MP4 writer (H.264, yuv420p, via imageio-ffmpeg) into a temp file, renamed on :meth:`close`.
+
+    The frame size is taken from the first frame (even sides within
+    :data:`~apf_mujoco.output.VIDEO_SIDE`); every later frame must have it too.
+    """
 
     def __init__(self, path: str | os.PathLike, fps: int = 30) -> None:
-        import imageio.v2 as imageio
-
-        if not (1 <= fps <= 240):
-            raise ValueError(f"fps must be in 1..240, not {fps}")
+        self._ffmpeg = require("imageio_ffmpeg", "video", "--video")
+        output_format(path, VIDEO_FORMATS, "--video")
+        check_fps(fps)
         self.path = Path(path)
         self.fps = fps
-        self._file = AtomicFile(self.path, "--video")
-        self._writer = imageio.get_writer(
-            str(self._file.tmp),
-            format="FFMPEG",
-            mode="I",
-            fps=fps,
-            codec="libx264",
-            quality=7,
-            macro_block_size=8,
-            ffmpeg_log_level="error",
-        )
+        self.size: tuple[int, int] | None = None
+        self._gen = None
+        self._file: AtomicFile | None = AtomicFile(self.path, "--video")
         self.frames = 0
 
+    def _start(self, width: int, height: int) -> None:
+        check_frame_size(width, height)
+        assert self._file is not None
+        gen = self._ffmpeg.write_frames(
+            str(self._file.tmp),
+            (width, height),
+            pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p",
+            fps=self.fps,
+            codec="libx264",
+            quality=7,
+            macro_block_size=2,  # sizes are even: never rescaled
+            ffmpeg_log_level="error",
+            output_params=["-f", "mp4"],
+        )
+        gen.send(None)  # starts ffmpeg
+        self._gen = gen
+        self.size = (width, height)
+
     def append(self, frame: np.ndarray) -> None:
-        self._writer.append_data(frame)
+        """Add one RGB frame, shape (height, width, 3), uint8."""
+        if self._file is None:
+            raise ValueError(f"{self.path}: the video is closed")
+        frame = np.ascontiguousarray(frame, dtype=np.uint8)
+        if frame.ndim != 3 or frame.shape[2] != 3:
+            raise ValueError(f"a frame must be (height, width, 3) RGB, not {frame.shape}")
+        height, width = frame.shape[:2]
+        if self._gen is None:
+            self._start(width, height)
+        elif (width, height) != self.size:
+            raise ValueError(f"frame size {width}x{height} differs from the first {self.size}")
+        self._gen.send(frame)
         self.frames += 1
 
     def close(self, *, keep: bool = True) -> None:
         """Finish the file; ``keep=False`` discards it (e.g. after an error)."""
-        if self._writer is None:
+        file, gen = self._file, self._gen
+        if file is None:
             return
-        self._writer.close()
-        self._writer = None
+        self._file = self._gen = None
+        try:
+            if gen is not None:
+                gen.close()  # waits for ffmpeg to finish the file
+        except BaseException:
+            file.discard()
+            raise
         if keep and self.frames:
-            self._file.commit()
+            file.commit()
         else:
-            self._file.discard()
+            file.discard()
 
     def __enter__(self) -> VideoWriter:
         return self
@@ -257,6 +321,8 @@ class VideoObserver:
         progress: bool | None = None,
         time_limit: float | None = None,
     ) -> None:
+        _check_camera(camera)
+        check_frame_size(width, height)
         self.path = Path(path)
         self.fps = fps
         self.width, self.height, self.camera, self.show_rays = width, height, camera, show_rays

@@ -52,8 +52,29 @@ __all__ = [
     "build_scene",
 ]
 
-#: The robot template shipped with the repository (an editable install keeps it there).
-DEFAULT_ROBOT_XML = Path(__file__).resolve().parents[2] / "models" / "omni_base.xml"
+
+def _default_robot_xml() -> Path:
+    """``models/omni_base.xml``, installed as the package data ``apf_mujoco.models``.
+
+    Found through :mod:`importlib.resources` in any install (wheel, editable);
+    a source tree put on ``sys.path`` without installing falls back to the
+    repository's ``models/`` folder.
+    """
+    from importlib import resources
+
+    try:
+        found = resources.files("apf_mujoco.models") / "omni_base.xml"
+    except ModuleNotFoundError:
+        found = None
+    if found is not None and found.is_file():
+        # installed as files (never zipped), so this is a real path
+        return Path(str(found))
+    return Path(__file__).resolve().parents[2] / "models" / "omni_base.xml"
+
+
+#: The robot template: ``models/omni_base.xml`` at the repository's top level,
+#: shipped in the wheel as the package data ``apf_mujoco.models``.
+DEFAULT_ROBOT_XML = _default_robot_xml()
 #: Name prefix of everything that comes from the robot model.
 ROBOT_PREFIX = "robot/"
 #: Height of every obstacle and wall (m); obstacles span z in [0, OBSTACLE_HEIGHT].
