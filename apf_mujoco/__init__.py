@@ -29,6 +29,7 @@ _PUBLIC = {
     "Scenario": "apf_mujoco.planning.scenario",
     "ScenarioError": "apf_mujoco.planning.scenario",
     "Params": "apf_mujoco.planning.scenario",
+    "Tuning": "apf_mujoco.planning.scenario",
     "WorldView": "apf_mujoco.planning.world",
     "plan": "apf_mujoco.planning.planners",
     "plan_case": "apf_mujoco.planning.planners",

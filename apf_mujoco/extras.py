@@ -27,10 +27,14 @@ class MissingExtraError(ImportError):
     def __init__(self, module: str, extra: str, what: str) -> None:
         self.module = module
         self.extra = extra
+        self.what = what
         super().__init__(
             f"{what} needs the Python package {module!r}, which is not installed; "
             f"install the extra: pip install 'apf-mujoco[{extra}]'"
         )
+
+    def __reduce__(self) -> tuple:  # picklable, so it crosses process pools intact
+        return (type(self), (self.module, self.extra, self.what))
 
 
 def require(module: str, extra: str, what: str) -> ModuleType:

@@ -54,13 +54,13 @@ def main() -> None:
             times = []
             for _ in range(args.repeat):
                 t = time.perf_counter()
-                res = plan(world, case.start, case.goal, scn.params, p)
+                res = plan(world, case.start, case.goal, scn.params, p, scn.tuning)
                 times.append((time.perf_counter() - t) * 1e3)
             cold = []
             for _ in range(max(3, args.repeat // 10)):
                 fresh = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
                 t = time.perf_counter()
-                plan(fresh, case.start, case.goal, scn.params, p)
+                plan(fresh, case.start, case.goal, scn.params, p, scn.tuning)
                 cold.append((time.perf_counter() - t) * 1e3)
             L = res.path_length
             ratio = L / opt[case.name] if res.success else float("nan")

@@ -48,7 +48,7 @@ def run_seed(seed: int, obstacles: tuple[int, int]) -> dict[str, Any]:
     rec: dict[str, Any] = {"seed": seed, "obstacles": len(scn.obstacles), "plans": {}}
     for name in PLANNERS:
         world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
-        res = plan(world, case.start, case.goal, scn.params, name)
+        res = plan(world, case.start, case.goal, scn.params, name, scn.tuning)
         rec["plans"][name] = {
             "success": bool(res.success),
             "reason": res.reason,

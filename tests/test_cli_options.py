@@ -176,6 +176,12 @@ def test_a_directory_named_like_an_output_is_refused(tmp_path, workdir):
         (("matplotlib",), ["plan", T, "--plot", "x.png"], "pip install 'apf-mujoco[plot]'"),
         (("matplotlib",), ["run", T, "--plot", "x.svg"], "--plot needs the Python package"),
         (("imageio_ffmpeg",), ["run", T, "--video", "x.mp4"], "pip install 'apf-mujoco[video]'"),
+        (
+            ("extremitypathfinder",),
+            ["reproduce", "--out", "res", "--fast"],
+            "pip install 'apf-mujoco[bench]'",
+        ),
+        (("matplotlib",), ["reproduce", "--out", "res", "--fast"], "reproduce (the figures)"),
     ],
 )
 def test_missing_extra_exit_2_naming_it(block, argv, needle, workdir):

@@ -225,3 +225,13 @@ def test_every_package_is_listed() -> None:
     assert setuptools["package-dir"] == {"apf_mujoco.models": "models"}
     assert "*.xml" in setuptools["package-data"]["apf_mujoco.models"]
     assert "*.yaml" in setuptools["package-data"]["apf_mujoco.scenarios"]
+
+
+def test_missing_extra_error_survives_pickling() -> None:
+    """It must cross a process pool intact (``reproduce`` runs jobs in workers)."""
+    import pickle
+
+    err = MissingExtraError("ompl", "bench", "the peers")
+    back = pickle.loads(pickle.dumps(err))
+    assert type(back) is MissingExtraError and str(back) == str(err)
+    assert (back.module, back.extra, back.what) == ("ompl", "bench", "the peers")

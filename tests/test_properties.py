@@ -237,6 +237,14 @@ def test_main_writes_a_loadable_file(tmp_path, capsys):
     )
     assert main([str(tmp_path / "r.yaml"), "--obstacles", "3-9"]) == 0
     assert 3 <= len(load_scenario(tmp_path / "r.yaml").obstacles) <= 9
+    # a .json name gets JSON, the same world
+    assert main([str(tmp_path / "w.json"), "--seed", "7", "--obstacles", "12", "--cases", "3"]) == 0
+    text = (tmp_path / "w.json").read_text()
+    assert text.startswith("{")
+    as_json = load_scenario(tmp_path / "w.json")
+    assert as_json == dataclasses.replace(
+        random_scenario(7, n_obstacles=12, n_cases=3), source=str(tmp_path / "w.json")
+    )
     capsys.readouterr()
 
 
@@ -251,20 +259,23 @@ def test_main_writes_a_loadable_file(tmp_path, capsys):
         ["w.yaml", "--size", "10", "nan"],
         ["w.yaml", "--bogus"],
         ["w.yaml", "--size", "1", "1", "--max-tries", "2"],
+        ["w.txt"],
+        ["w"],
     ],
 )
 def test_main_bad_arguments_one_line_exit_2(argv, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "error" in err
-    assert not (tmp_path / "w.yaml").exists()
+    assert err.count("\n") == 1 and err.startswith("error: ")
+    assert not any(tmp_path.iterdir())
 
 
 def test_main_unwritable_output(tmp_path, capsys):
-    (tmp_path / "d").mkdir()
-    assert main([str(tmp_path / "d")]) == 2
-    assert capsys.readouterr().err.count("\n") == 1
+    (tmp_path / "d.yaml").mkdir()
+    assert main([str(tmp_path / "d.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a directory" in err
 
 
 # ---------------------------------------------------------- independent measurements

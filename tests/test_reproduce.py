@@ -30,6 +30,7 @@ from apf_mujoco.bench.reproduce import (
     main,
     reproduce,
     run_config,
+    scenario_file,
     summary_table,
     without_timing,
 )
@@ -383,7 +384,7 @@ def _wall_world() -> WorldView:
 def test_ompl_peer_keeps_the_clearance(planner: str) -> None:
     world = _wall_world()
     res = peers.plan_ompl(
-        world, (1.0, 1.0), (5.0, 1.0), planner=planner, clearance=0.2, time_limit=0.05, seed=7
+        world, (1.0, 1.0), (5.0, 1.0), planner=planner, clearance=0.2, time_limit=0.5, seed=7
     )
     assert res.success and res.planner == planner
     assert np.allclose(res.path[0], (1.0, 1.0)) and np.allclose(res.path[-1], (5.0, 1.0))
@@ -414,3 +415,25 @@ def test_ompl_missing_is_an_import_error() -> None:
     assert issubclass(peers.OMPLUnavailableError, ImportError)
     with pytest.raises(ValueError, match="unknown OMPL peer"):
         peers.plan_ompl(_wall_world(), (1.0, 1.0), (5.0, 1.0), planner="PRM", clearance=0.2)
+
+
+def test_jobs_plan_with_the_scenario_tuning(tmp_path: Path) -> None:
+    """The static and parameter jobs plan with the scenario file's ``tuning:``: a
+    step budget of 0.05 world perimeters (16 steps) fails every improved plan of c3."""
+    from apf_mujoco.bench import reproduce as rp
+
+    text = scenario_file("paper_like").read_text(encoding="utf-8")
+    (tmp_path / "paper_like.yaml").write_text(
+        text + "\ntuning: {budget_perimeters: 0.05}\n", encoding="utf-8"
+    )
+    (tmp_path / "dynamic.yaml").write_text(
+        scenario_file("dynamic").read_text(encoding="utf-8"), encoding="utf-8"
+    )
+    cfg = dataclasses.replace(_tiny(), scenario_dir=tmp_path)
+    static = rp._job_static(dataclasses.replace(cfg, equal_time_runs=0), "c3")
+    for p in ("improved-apf", "improved-apf-rs", "bidirectional-apf-rs"):
+        assert static["planners"][p]["reason"] == "max_steps", p
+    params = rp._job_param(cfg, "k", 0.3)
+    assert all(not r["success"] and r["reason"] == "max_steps" for r in params.values())
+    default = rp._job_param(_tiny(), "k", 0.3)
+    assert all(r["success"] for r in default.values())

@@ -863,3 +863,13 @@ def test_loaded_moving_obstacle_starts_at_path_start() -> None:
     assert mover.shape_at(0.0) == mover.shape
     assert mover.shape_at(3.5 / 0.3).center == pytest.approx((7.0, 9.0))
     assert mover.shape_at(7.0 / 0.3).center == pytest.approx((7.0, 5.5))
+
+
+def test_docs_scenario_format_is_the_contract() -> None:
+    """docs/SCENARIO.md is the contract's text, for readers of a clone without ../shared."""
+    ours = Path(__file__).resolve().parents[1] / "docs" / "SCENARIO.md"
+    assert ours.read_text(encoding="utf-8").startswith("# Scenario file format (v1)")
+    contract = Path(__file__).resolve().parents[2] / "shared" / "SCENARIO.md"
+    if not contract.exists():
+        pytest.skip("no ../shared/SCENARIO.md beside the repository to compare with")
+    assert ours.read_text(encoding="utf-8") == contract.read_text(encoding="utf-8")

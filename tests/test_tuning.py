@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from apf_mujoco.planning.planners import PLANNERS, PlannerError, plan, plan_case
@@ -105,3 +106,30 @@ def test_replanner_takes_its_stall_window_from_the_scenario():
     for _ in range(4):
         assert not rp._stalled(8.0)
     assert rp._stalled(8.0)  # five control steps without progress
+
+
+def test_replanner_takes_a_tuning_of_its_own():
+    scn = scenario_from_dict(_doc(tuning={"stall_steps": 5}))
+    rp = Replanner(scn, scn.cases[0], tuning=Tuning(stall_steps=7))
+    assert rp.progress.maxlen == 7 and rp.escape.tuning.stall_steps == 7
+    with pytest.raises(PlannerError, match="tuning: expected a Tuning"):
+        Replanner(scn, scn.cases[0], tuning={"stall_steps": 7})
+
+
+def test_sensed_side_rule_d_threshold_comes_from_the_tuning():
+    """A tendency 20 degrees off the wall normal is rule (c) by default (10 degrees)
+    and rule (d) when the perpendicular band is widened to 30 degrees."""
+    from apf_mujoco.planning.perception import scan_obstacles, simulate_scan
+    from apf_mujoco.planning.wall_following import choose_side_sensed
+
+    wall = Box((6.0, 5.0), (0.4, 30.0))  # longer than the sensing range: no side visible
+    scan = simulate_scan((5.0, 5.0), [wall], 3.0, 72)
+    pts, groups = scan_obstacles(scan)
+    world = WorldView((20.0, 10.0), 0.2, points=pts, groups=groups, border=False)
+    a = np.radians(20.0)
+    tendency = np.array([np.cos(a), np.sin(a)])  # into the wall (normal -x), 20 deg off
+    rng = np.random.default_rng(0)
+    q, goal = (5.0, 5.0), (9.0, 5.0)
+    assert choose_side_sensed(world, scan, q, goal, tendency, rng).rule == "c"
+    wide = Tuning(perpendicular_deg=30.0)
+    assert choose_side_sensed(world, scan, q, goal, tendency, rng, wide).rule == "d"

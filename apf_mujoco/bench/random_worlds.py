@@ -23,6 +23,7 @@ import argparse
 import math
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -30,7 +31,7 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
 from apf_mujoco.bench._cli import Parser, int_at_least, parse_args
-from apf_mujoco.bench.scenario_writer import shape_to_dict, write_scenario
+from apf_mujoco.bench.scenario_writer import SCENARIO_SUFFIXES, shape_to_dict, write_scenario
 from apf_mujoco.planning.scenario import (
     KNOWLEDGE_LEVELS,
     Box,
@@ -427,9 +428,15 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     """Command line: write one random scenario; 0 on success, 2 on bad arguments."""
     ap = build_parser(prog)
     name = ap.prog
-    args = parse_args(ap, argv, prefix=f"{name}: error")
+    args = parse_args(ap, argv, prefix=f"error: {name}")
     if isinstance(args, int):
         return args
+    if Path(args.out).suffix.lower() not in SCENARIO_SUFFIXES:
+        print(
+            f"error: {name}: {args.out}: a scenario file ends in " + ", ".join(SCENARIO_SUFFIXES),
+            file=sys.stderr,
+        )
+        return 2
     solvable = {"yes": True, "no": False, "any": None}[args.solvable]
     try:
         scn = random_scenario(
@@ -452,7 +459,7 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
         )
         path = write_scenario(scn, args.out, header=header)
     except ValueError as err:  # GenerationError, OutputError, ScenarioError
-        print(f"{name}: error: {err}", file=sys.stderr)
+        print(f"error: {name}: {err}", file=sys.stderr)
         return 2
     print(f"wrote {path} ({len(scn.obstacles)} obstacles, {len(scn.cases)} case(s))")
     return 0

@@ -98,6 +98,7 @@ from apf_mujoco.bench.paper import (
     PEER_LABELS,
 )
 from apf_mujoco.bench.report import summary_table
+from apf_mujoco.extras import MissingExtraError, require
 from apf_mujoco.output import OutputError, check_writable, write_json
 from apf_mujoco.planning.scenario import Scenario, ScenarioError, load_scenario
 
@@ -337,15 +338,16 @@ def _job_static(cfg: RunConfig, name: str) -> dict[str, Any]:
     ours: dict[str, Any] = {}
     results: dict[str, Any] = {}
     for p in OURS:
-        res = plan(world, case.start, case.goal, scn.params, p)  # prepares the view; untimed
+        # the first plan prepares the view (free-space polygons); untimed
+        res = plan(world, case.start, case.goal, scn.params, p, scn.tuning)
         warm = [
-            plan(world, case.start, case.goal, scn.params, p).plan_time_ms
+            plan(world, case.start, case.goal, scn.params, p, scn.tuning).plan_time_ms
             for _ in range(cfg.repeats)
         ]
         cold = []
         for _ in range(cfg.cold_repeats):
             fresh = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
-            cold.append(plan(fresh, case.start, case.goal, scn.params, p).plan_time_ms)
+            cold.append(plan(fresh, case.start, case.goal, scn.params, p, scn.tuning).plan_time_ms)
         ours[p] = {
             **_plan_record(res),
             "plan_time_ms": _median(warm),
@@ -418,7 +420,7 @@ def _job_param(cfg: RunConfig, param: str, value: float) -> dict[str, Any]:
         case = base.case(name)
         world = WorldView.for_case(base, case)  # the world does not depend on the params
         for p in PARAM_PLANNERS:
-            res = plan(world, case.start, case.goal, params, p)
+            res = plan(world, case.start, case.goal, params, p, base.tuning)
             out[f"{p} {name}"] = {
                 "success": bool(res.success),
                 "reason": res.reason,
@@ -866,6 +868,13 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     if isinstance(args, int):
         return args
     try:
+        # the optimum and the figures are part of every run: check their extras first
+        require("extremitypathfinder", "bench", "reproduce (the exact optimum)")
+        require("matplotlib", "plot", "reproduce (the figures)")
+    except MissingExtraError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    try:
         data = reproduce(
             args.out,
             fast=args.fast,
@@ -874,7 +883,7 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
             progress=not args.no_progress,
             scenario_dir=args.scenarios,
         )
-    except (OutputError, ScenarioError) as err:
+    except (OutputError, ScenarioError, MissingExtraError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

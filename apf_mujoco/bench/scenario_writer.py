@@ -8,6 +8,7 @@ is its YAML text and :func:`write_scenario` writes that atomically.
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,7 +26,13 @@ from apf_mujoco.planning.scenario import (
     Scenario,
 )
 
-__all__ = ["scenario_to_dict", "scenario_yaml", "shape_to_dict", "write_scenario"]
+__all__ = [
+    "SCENARIO_SUFFIXES",
+    "scenario_to_dict",
+    "scenario_yaml",
+    "shape_to_dict",
+    "write_scenario",
+]
 
 
 def shape_to_dict(shape: Obstacle) -> dict[str, Any]:
@@ -138,9 +145,17 @@ def scenario_yaml(scn: Scenario, header: str | None = None) -> str:
     return text
 
 
+#: File endings of scenario files: YAML, or JSON for ``.json``.
+SCENARIO_SUFFIXES = (".yaml", ".yml", ".json")
+
+
 def write_scenario(scn: Scenario, path: str | os.PathLike[str], header: str | None = None) -> Path:
-    """Write ``scn`` as a YAML scenario file, atomically (see :func:`atomic_path`)."""
-    text = scenario_yaml(scn, header)
+    """Write ``scn`` as a scenario file, atomically (see :func:`atomic_path`): JSON
+    when ``path`` ends in ``.json`` (no header then), YAML otherwise."""
+    if Path(path).suffix.lower() == ".json":
+        text = json.dumps(scenario_to_dict(scn), indent=1) + "\n"
+    else:
+        text = scenario_yaml(scn, header)
     with atomic_path(path, "scenario") as tmp:
         tmp.write_text(text, encoding="utf-8")
     return Path(path)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.escape import EscapeState
+from apf_mujoco.planning.escape import EscapeState, follow_escape
 from apf_mujoco.planning.forces import net_force
 from apf_mujoco.planning.geometry import obstacle_features, segment_clearance
 from apf_mujoco.planning.local_minimum import (
@@ -171,9 +171,13 @@ def field_params(params: Params) -> np.ndarray:
     )
 
 
-def default_step_budget(world: WorldView, step: float, tuning: Tuning | None = None) -> int:
-    """A generous but bounded number of steps: ``tuning.budget_perimeters`` world perimeters."""
-    perimeters = (tuning or Tuning()).budget_perimeters
+def default_step_budget(
+    world: WorldView, step: float, tuning: Tuning | None = None, perimeters: float | None = None
+) -> int:
+    """A generous but bounded number of steps: ``perimeters`` world perimeters
+    (default ``tuning.budget_perimeters``)."""
+    if perimeters is None:
+        perimeters = (tuning or Tuning()).budget_perimeters
     return int(perimeters * 2 * (world.size[0] + world.size[1]) / step)
 
 
@@ -275,9 +279,9 @@ def _escape_by_wall(
 ) -> WallFollowResult:
     """Wall-following from the stop ``q`` (Fig. 7), remembered in ``memory``."""
     esc = memory.begin(q, float(np.hypot(*(q - goal))), world.clearance(q))
-    wf = None
-    for offset in (esc.offset, esc.fallback_offset):
-        wf = follow_wall_known(
+
+    def follow(offset: float) -> WallFollowResult:
+        return follow_wall_known(
             world,
             q,
             goal,
@@ -288,8 +292,8 @@ def _escape_by_wall(
             direction=esc.direction,
             avoid=memory.avoid,
         )
-        if wf.reason != "blocked":
-            break
+
+    wf = follow_escape(esc, follow)
     memory.chose(esc, wf.direction, "shorter")
     if wf.left and len(wf.points):
         memory.left_at(wf.points[-1])

@@ -1,10 +1,11 @@
-"""The memory of wall-following escapes: stops, their directions, leave points (Section 4.2).
+"""The memory of wall-following escapes: stops, their directions, leave points.
 
-The paper escapes every local minimum by following the wall (Fig. 7) and
-leaves "when the robot can move towards the goal again"; run as stated, a
-robot can cycle between two stops for ever (leave, fall back into the same
-minimum, leave the same way). :class:`EscapeState` is what one plan -- or one
-episode of replanning -- remembers, so that it cannot:
+The paper escapes every local minimum by following the wall (Sections
+3.2-3.3, Figs. 7-8) "until it escapes from the local minima", without saying
+when that is; run naively, a robot can cycle between two stops for ever
+(leave, fall back into the same minimum, leave the same way).
+:class:`EscapeState` is what one plan -- or one episode of replanning --
+remembers, so that it cannot:
 
 * **best stop**: the robot may leave a wall only closer to the goal than at
   every earlier stop (minus one step);
@@ -15,8 +16,9 @@ episode of replanning -- remembers, so that it cannot:
   a point where it left before (the APF led from there back into a minimum);
 * **the wall clearance** for this escape: ``D0``, or -- stuck closer than
   ``D0`` to an obstacle -- ``tuning.close_wall_fraction`` of the clearance
-  there (never below ``tuning.min_wall_offset``), with a fallback at half of
-  it when the wall at that clearance is blocked.
+  there (never below ``tuning.min_wall_offset``), with a fallback at
+  ``tuning.blocked_wall_fraction`` of it when the wall at that clearance is
+  blocked (:func:`follow_escape`).
 
 The one-shot planner (:func:`apf_mujoco.planning.apf.apf_point_sequence`) and
 the replanner (:class:`apf_mujoco.planning.replanning.Replanner`) share this
@@ -26,13 +28,18 @@ one object type, in known and in sensed worlds alike.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from apf_mujoco.planning.scenario import Params, Tuning
 
-__all__ = ["Escape", "EscapeState"]
+if TYPE_CHECKING:
+    from apf_mujoco.planning.wall_following import WallFollowResult
+
+__all__ = ["Escape", "EscapeState", "follow_escape"]
 
 
 @dataclass(frozen=True)
@@ -44,12 +51,10 @@ class Escape:
     direction: int
     #: Clearance (m) at which the wall is followed; :attr:`fallback_offset` if blocked.
     offset: float
+    #: The same, closer in: where the wall at :attr:`offset` is blocked.
+    fallback_offset: float
     #: The robot may leave the wall only closer to the goal than this (m).
     leave_below: float
-
-    @property
-    def fallback_offset(self) -> float:
-        return 0.5 * self.offset
 
 
 @dataclass
@@ -76,7 +81,13 @@ class EscapeState:
             offset = D0
         else:
             offset = max(t.close_wall_fraction * clearance, t.min_wall_offset)
-        return Escape(q.copy(), self.kept_direction(q), offset, self.best_stop - self.params.step)
+        return Escape(
+            q.copy(),
+            self.kept_direction(q),
+            offset,
+            t.blocked_wall_fraction * offset,
+            self.best_stop - self.params.step,
+        )
 
     def kept_direction(self, q: np.ndarray) -> int:
         """The direction used at the nearest earlier stop within reach of ``q``, else 0."""
@@ -102,3 +113,12 @@ class EscapeState:
     def avoid(self) -> np.ndarray:
         """The leave points as an (n, 2) array."""
         return np.asarray(self.leave_points, dtype=float).reshape(-1, 2)
+
+
+def follow_escape(escape: Escape, follow: Callable[[float], WallFollowResult]) -> WallFollowResult:
+    """``follow(offset)`` at the escape's wall clearance, and once more closer in
+    (:attr:`Escape.fallback_offset`) when the wall there is blocked."""
+    wf = follow(escape.offset)
+    if wf.reason == "blocked":
+        wf = follow(escape.fallback_offset)
+    return wf

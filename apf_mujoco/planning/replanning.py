@@ -34,12 +34,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apf_mujoco.planning.apf import ApfOutcome, apf_point_sequence
-from apf_mujoco.planning.escape import Escape, EscapeState
+from apf_mujoco.planning.apf import ApfOutcome, apf_point_sequence, default_step_budget
+from apf_mujoco.planning.escape import Escape, EscapeState, follow_escape
 from apf_mujoco.planning.perception import ObstacleMemory, Scan, scan_obstacles
 from apf_mujoco.planning.planners import PlannerError, PlanResult, finite_point
 from apf_mujoco.planning.regression_search import regression_search
-from apf_mujoco.planning.scenario import Case, Params, Scenario
+from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
 from apf_mujoco.planning.wall_following import (
     WallFollowResult,
     choose_side_sensed,
@@ -50,9 +50,6 @@ from apf_mujoco.planning.wall_following import (
 from apf_mujoco.planning.world import WorldView
 
 REPLANNERS = ("apf", "improved-apf", "improved-apf-rs")
-
-#: In a partial world, a hit farther than this (m) from every mapped obstacle is unexplained.
-PARTIAL_MAP_TOLERANCE = 0.05
 
 
 @dataclass(frozen=True)
@@ -68,8 +65,14 @@ class Replanner:
     """Plans from the robot to the target every control step (see module doc)."""
 
     def __init__(
-        self, scenario: Scenario, case: Case, planner: str = "improved-apf-rs", seed: int = 0
+        self,
+        scenario: Scenario,
+        case: Case,
+        planner: str = "improved-apf-rs",
+        seed: int = 0,
+        tuning: Tuning | None = None,
     ) -> None:
+        """``tuning`` replaces the scenario's (``scenario.tuning``) when given."""
         if planner not in REPLANNERS:
             raise PlannerError(
                 f"planner {planner!r} cannot replan every step; choose one of: "
@@ -79,7 +82,9 @@ class Replanner:
         self.case = case
         self.planner = planner
         self.params = scenario.params
-        self.tuning = scenario.tuning
+        if tuning is not None and not isinstance(tuning, Tuning):
+            raise PlannerError(f"tuning: expected a Tuning, got {type(tuning).__name__}")
+        self.tuning = scenario.tuning if tuning is None else tuning
         self.knowledge = case.knowledge
         self.static_view = WorldView.for_case(scenario, case)
         self.memory = ObstacleMemory() if case.knowledge == "unknown" else None
@@ -105,7 +110,7 @@ class Replanner:
             pts, groups = scan_obstacles(scan)
             if len(pts):  # keep only what the static map does not explain
                 gap = self.static_view.clearances(pts) + self.static_view.robot_radius
-                unexplained = gap > PARTIAL_MAP_TOLERANCE
+                unexplained = gap > self.tuning.partial_map_tolerance
                 pts, groups = pts[unexplained], groups[unexplained]
             return self.static_view.with_points(pts, np.unique(groups, return_inverse=True)[1])
         assert self.memory is not None
@@ -160,13 +165,15 @@ class Replanner:
             improved=self.planner != "apf",
             escape=False,
             tuning=self.tuning,
-            max_steps=int(4 * sum(view.size) / self.params.step),
+            max_steps=default_step_budget(
+                view, self.params.step, self.tuning, self.tuning.replan_budget_perimeters
+            ),
         )
 
     # --------------------------------------------------------------- helpers
     def _enter_wall(self, view: WorldView, q, g, dist: float, pts, scan) -> WallMode:
         esc = self.escape.begin(q, dist, view.clearance(q))
-        direction, rule = self._choose_side(view, q, g, pts, scan)
+        direction, rule = self._choose_side(view, q, g, pts, scan, esc.offset)
         if esc.direction:
             # back where wall-following started before: keep circulating the
             # same way, or the robot could swing between two sides for ever
@@ -174,34 +181,32 @@ class Replanner:
         self.escape.chose(esc, direction, rule)
         return WallMode(esc, direction, rule)
 
-    def _choose_side(self, view: WorldView, q, g, pts, scan) -> tuple[int, str]:
+    def _choose_side(self, view: WorldView, q, g, pts, scan, offset: float) -> tuple[int, str]:
         if self.knowledge == "known" or scan is None:
-            return shorter_side(view, q, g, self.params.D0), "shorter"
+            return shorter_side(view, q, g, offset, self.params.step), "shorter"
         tail = pts[-6:] if len(pts) >= 6 else pts
         tendency = tail[-1] - tail[0]
-        choice = choose_side_sensed(view, scan, q, g, tendency, self.rng)
+        choice = choose_side_sensed(view, scan, q, g, tendency, self.rng, self.tuning)
         return choice.direction, choice.rule
 
     def _follow(self, view: WorldView, q, g) -> WallFollowResult:
         assert self.wall is not None
-        esc = self.wall.escape
-        wf = None
-        for offset in (esc.offset, esc.fallback_offset):
+        wall = self.wall
+
+        def follow(offset: float) -> WallFollowResult:
             kw = dict(
-                direction=self.wall.direction,
+                direction=wall.direction,
                 step=self.params.step,
                 offset=offset,
-                leave_below=esc.leave_below,
+                leave_below=wall.escape.leave_below,
                 tuning=self.tuning,
                 avoid=self.escape.avoid,
             )
-            if self.wall.rule == "shorter":
-                wf = follow_wall_known(view, q, g, **kw)
-            else:
-                wf = follow_wall_sensed(view, q, g, **kw)
-            if wf.reason != "blocked":
-                break
-        return wf
+            if wall.rule == "shorter":
+                return follow_wall_known(view, q, g, **kw)
+            return follow_wall_sensed(view, q, g, **kw)
+
+        return follow_escape(wall.escape, follow)
 
     def _result(self, t0, pts, success, reason, view) -> PlanResult:
         pts = np.ascontiguousarray(pts, dtype=float)
@@ -232,10 +237,3 @@ def warm_up_sensed() -> None:
     memory = ObstacleMemory()
     memory.update(scan)
     memory.groups()
-
-
-def warm_up() -> None:
-    """The same as :func:`apf_mujoco.planning.planners.warm_up` (kept for callers)."""
-    from apf_mujoco.planning.planners import warm_up as warm_up_all
-
-    warm_up_all()

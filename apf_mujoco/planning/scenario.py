@@ -269,6 +269,9 @@ class Tuning:
     contour_max_steps: int = 400
     #: A lapped known wall is retried this many times at half the clearance.
     narrower_walls: int = 2
+    #: Sensed rule (d): a moving tendency within this angle (degrees) of the wall
+    #: normal counts as perpendicular to the wall.
+    perpendicular_deg: float = 10.0
 
     # The escape memory (:mod:`apf_mujoco.planning.escape`).
     #: A stop within this many steps of an earlier one keeps that one's wall direction.
@@ -280,12 +283,19 @@ class Tuning:
     close_wall_fraction: float = 0.9
     #: ... but never closer than this (m).
     min_wall_offset: float = 0.02
+    #: A wall blocked at that clearance is followed again at this fraction of it.
+    blocked_wall_fraction: float = 0.5
 
     # Replanning every control step (Sections 4.4-4.6).
     #: Control steps without ``progress_min`` of progress that force wall-following.
     stall_steps: int = 60
     #: The APF counts as stuck where the robot is when it stops within this many steps.
     stuck_here_steps: float = 2.0
+    #: Step budget of one replanned APF sequence, in world perimeters.
+    replan_budget_perimeters: float = 2.0
+    #: Partial worlds: a rangefinder hit farther than this (m) from every mapped
+    #: obstacle is something the map does not explain (a moving obstacle).
+    partial_map_tolerance: float = 0.05
 
     #: Step budget of one plan, in world perimeters.
     budget_perimeters: float = 25.0

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 import shapely
@@ -107,12 +108,20 @@ def blocking_ring(
     return best if best is not None else min(near, key=pq.distance)
 
 
-def shorter_side(world: WorldView, q: Sequence[float], goal: Sequence[float], offset: float) -> int:
-    """Fig. 7's side for the wall nearest ``q``, as a direction for :func:`follow_wall_known`."""
+def shorter_side(
+    world: WorldView, q: Sequence[float], goal: Sequence[float], offset: float, step: float
+) -> int:
+    """Fig. 7's side of the blocking wall at clearance ``offset`` -- the wall
+    :func:`follow_wall_known` would follow from ``q`` -- as a direction for it."""
     rings = _rings(world.free_space(offset))
     if not rings:
         return 1
-    return choose_side(blocking_ring(rings, q, goal, reach=offset + 0.2), q, goal)
+    return choose_side(blocking_ring(rings, q, goal, reach=_ring_reach(offset, step)), q, goal)
+
+
+def _ring_reach(offset: float, step: float) -> float:
+    """How far from the robot a wall ring may be to count as the blocking wall."""
+    return offset + 2 * step
 
 
 def follow_wall_known(
@@ -171,7 +180,7 @@ def _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, a
     rings = _rings(world.free_space(offset))
     if not rings:
         return WallFollowResult(np.zeros((0, 2)), False, 0, "no_free_space")
-    ring = blocking_ring(rings, q, goal, reach=offset + 2 * step)
+    ring = blocking_ring(rings, q, goal, reach=_ring_reach(offset, step))
     if direction == 0:
         direction = choose_side(ring, q, goal)
     walk, whole = _ring_walk(world, ring, q, step, direction)
@@ -209,8 +218,30 @@ def _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, a
 # Sensed worlds: contour following and the four side rules (Section 3.3)
 # ---------------------------------------------------------------------------
 
-#: Tendency within this angle of the wall normal counts as "perpendicular" (rule (d)).
-PERPENDICULAR_DEG = 10.0
+
+class ContourEnd(IntEnum):
+    """How one contour-following plan (:func:`follow_contour`) ended."""
+
+    #: Ran out of steps (``tuning.contour_max_steps``).
+    MAX_STEPS = 0
+    #: Left the wall: safe, and closer to the goal than ``leave_below``.
+    LEFT = 1
+    #: Came back to where it started without a way to leave.
+    WALL_LAP = 2
+    #: No step along the wall keeps the clearance.
+    BLOCKED = 3
+
+    @property
+    def reason(self) -> str:
+        """The failure reason of a plan ("" when the robot left the wall)."""
+        return "" if self is ContourEnd.LEFT else self.name.lower()
+
+
+# The ends as plain integers: compile-time constants of the kernels below.
+_CONTOUR_MAX_STEPS = int(ContourEnd.MAX_STEPS)
+_CONTOUR_LEFT = int(ContourEnd.LEFT)
+_CONTOUR_LAP = int(ContourEnd.WALL_LAP)
+_CONTOUR_BLOCKED = int(ContourEnd.BLOCKED)
 
 
 @njit(cache=True)
@@ -270,9 +301,8 @@ def follow_contour(qx, qy, gx, gy, direction, offset, leave_below, step, w, knob
     nearest wall point to the robot (the wall on the robot's left); -1 the
     other way. A proportional term steers the clearance back to ``offset``.
     ``knobs`` = :func:`contour_knobs`; ``avoid`` (k, 2) earlier leave points.
-    Writes points into ``out`` (``out[0] = q``) and returns ``(n, status)``:
-    1 = left the wall (safe and closer than ``leave_below``), 2 = lapped
-    back to the start, 3 = blocked, 0 = ran out of ``out``.
+    Writes points into ``out`` (``out[0] = q``) and returns ``(n, end)``, the
+    end a :class:`ContourEnd`.
     """
     lookahead = knobs[0]
     leave_keep = knobs[1] * offset
@@ -292,15 +322,15 @@ def follow_contour(qx, qy, gx, gy, direction, offset, leave_below, step, w, knob
             qx, qy, nx, ny, -ny * direction, nx * direction, e, step, step_keep, w
         )
         if not found:
-            return n, 3
+            return n, _CONTOUR_BLOCKED
         out[n, 0] = qx
         out[n, 1] = qy
         travelled += step
         if _may_leave(qx, qy, gx, gy, leave_below, lookahead, leave_keep, avoid, avoid_radius, w):
-            return n + 1, 1
+            return n + 1, _CONTOUR_LEFT
         if travelled > lap_travel and np.hypot(qx - sx, qy - sy) < lap_radius:
-            return n + 1, 2
-    return out.shape[0], 0
+            return n + 1, _CONTOUR_LAP
+    return out.shape[0], _CONTOUR_MAX_STEPS
 
 
 def contour_knobs(tuning: Tuning) -> np.ndarray:
@@ -348,8 +378,8 @@ def follow_wall_sensed(
         np.zeros((0, 2)) if avoid is None else np.ascontiguousarray(avoid, dtype=np.float64),
         out,
     )
-    reason = {1: "", 2: "wall_lap", 3: "blocked", 0: "max_steps"}[status]
-    return WallFollowResult(out[1:n].copy(), status == 1, direction, reason)
+    end = ContourEnd(status)
+    return WallFollowResult(out[1:n].copy(), end is ContourEnd.LEFT, direction, end.reason)
 
 
 def wall_tangent(world: WorldView, q: Sequence[float], direction: int = 1) -> np.ndarray:
@@ -374,6 +404,7 @@ def choose_side_sensed(
     goal: Sequence[float],
     tendency: np.ndarray,
     rng: np.random.Generator,
+    tuning: Tuning | None = None,
 ) -> SideChoice:
     """The improved wall-following rules for partially known / unknown worlds.
 
@@ -381,7 +412,7 @@ def choose_side_sensed(
     (b) both sides are: go to the closer one (nearer to the robot);
     (c) neither: keep the moving tendency of the last five steps;
     (d) neither, and the tendency is perpendicular to the obstacle (within
-        ``PERPENDICULAR_DEG`` of its normal): pick a side at random (``rng``).
+        ``tuning.perpendicular_deg`` of its normal): pick a side at random (``rng``).
     """
     qv = np.asarray(q, dtype=float)
     t_plus = wall_tangent(world, qv, +1)
@@ -400,12 +431,14 @@ def choose_side_sensed(
             return SideChoice(1 if float(t_plus @ h) >= 0 else -1, rule)
     tend = np.asarray(tendency, dtype=float)
     norm = float(np.hypot(*tend))
-    if norm > 1e-9 and abs(float(t_plus @ tend)) / norm > math.sin(math.radians(PERPENDICULAR_DEG)):
+    perpendicular = math.sin(math.radians((tuning or Tuning()).perpendicular_deg))
+    if norm > 1e-9 and abs(float(t_plus @ tend)) / norm > perpendicular:
         return SideChoice(1 if float(t_plus @ tend) > 0 else -1, "c")
     return SideChoice(1 if rng.random() < 0.5 else -1, "d")
 
 
 __all__ = [
+    "ContourEnd",
     "SideChoice",
     "WallFollowResult",
     "choose_side",

@@ -228,19 +228,12 @@ def _ready_scene(
     return scene
 
 
-def _warm_up(*, sensed: bool = False) -> None:
-    """One-time JIT compilation, charged neither to ``plan_time_ms`` nor ``wall_time_s``.
-
-    ``sensed`` also runs :func:`apf_mujoco.planning.replanning.warm_up` (the
-    sensed-world kernels that replanning uses).
-    """
+def _warm_up() -> None:
+    """One-time JIT compilation of every planning kernel (one-shot and sensed),
+    charged neither to ``plan_time_ms`` nor ``wall_time_s``."""
     from apf_mujoco.planning.planners import warm_up  # lazy: the planner is heavy
 
     warm_up()
-    if sensed:
-        from apf_mujoco.planning.replanning import warm_up as warm_up_sensed
-
-        warm_up_sensed()
 
 
 # ------------------------------------------------------------------------ first plan
@@ -282,7 +275,7 @@ def _start_replanning(
     """Scene (obstacles at t = 0), replanning hook and first plan of a replanning episode."""
     from apf_mujoco.planning.replanning import Replanner
 
-    _warm_up(sensed=True)
+    _warm_up()
     scene = _ready_scene(scenario, case, scene, robot_xml, physics_dt)
     scene.set_moving_obstacles(0.0)
     hook = _ReplanHook(Replanner(scenario, case, planner, seed=seed))
