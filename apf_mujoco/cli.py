@@ -34,6 +34,7 @@ from apf_mujoco.output import (
     output_format,
     write_json,
 )
+from apf_mujoco.planning.mechanisms import MECHANISMS
 from apf_mujoco.planning.planners import DEFAULT_PLANNER, PLANNERS, PlannerError, plan_case
 from apf_mujoco.planning.scenario import ScenarioError, load_scenario
 from apf_mujoco.planning.world import WorldView
@@ -211,9 +212,19 @@ def _check_planner(scenario, cases, planner: str) -> None:
 # ------------------------------------------------------------------------ commands
 
 
+def _switch_off(scenario, names: Sequence[str] | None):
+    """``scenario`` with the ``--without`` mechanisms switched off as well."""
+    if not names:
+        return scenario
+    import dataclasses
+
+    off = scenario.tuning.without | frozenset(names)
+    return dataclasses.replace(scenario, tuning=dataclasses.replace(scenario.tuning, without=off))
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     _check_options(args)
-    scenario = load_scenario(args.scenario)
+    scenario = _switch_off(load_scenario(args.scenario), args.without)
     cases = scenario.select_cases(args.case)
     _check_outputs(args)
     rows = plan_results(scenario, cases, args.planner)
@@ -281,7 +292,7 @@ def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str
 
 def cmd_run(args: argparse.Namespace) -> int:
     _check_options(args)
-    scenario = load_scenario(args.scenario)
+    scenario = _switch_off(load_scenario(args.scenario), args.without)
     cases = scenario.select_cases(args.case)
     _check_planner(scenario, cases, args.planner)
     videos = {}
@@ -369,8 +380,14 @@ def _formats(formats) -> str:
 
 PLANNER_HELP = (
     "planner: apf (traditional APF), improved-apf (improved fields and wall-following), "
-    "improved-apf-rs (plus regression search), bidirectional-apf-rs (both directions, "
-    "the shorter kept)"
+    "improved-apf-rs (plus regression search), bidirectional-apf (both directions, the "
+    "shorter improved-APF path kept, as in the paper's Section 5.2), bidirectional-apf-rs "
+    "(both directions, the shorter RS path kept)"
+)
+WITHOUT_HELP = (
+    "switch a mechanism of the method off (ablation), repeatable; one of: "
+    + ", ".join(MECHANISMS)
+    + " (see docs/method_notes.md)"
 )
 EPILOG = (
     "Exit status: 0 when every case reached its goal, 1 when any did not, "
@@ -429,6 +446,9 @@ def _add_plan_command(sub) -> None:
         help="case to plan, repeatable (default: every case of the scenario)",
     )
     pl.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER, help=PLANNER_HELP)
+    pl.add_argument(
+        "--without", action="append", metavar="MECHANISM", choices=MECHANISMS, help=WITHOUT_HELP
+    )
     pl.add_argument("--json", metavar="PATH", help=json_help)
     pl.add_argument(
         "--plot",
@@ -469,6 +489,9 @@ def _add_run_command(sub) -> None:
         default=DEFAULT_PLANNER,
         help=f"{PLANNER_HELP}; cases that replan every step (unknown or moving things) "
         f"accept {', '.join(REPLANNERS)}",
+    )
+    ru.add_argument(
+        "--without", action="append", metavar="MECHANISM", choices=MECHANISMS, help=WITHOUT_HELP
     )
     ru.add_argument("--json", metavar="PATH", help=json_help)
     ru.add_argument(

@@ -17,6 +17,7 @@ from apf_mujoco.planning.forces import (
     tangential_direction,
 )
 from apf_mujoco.planning.geometry import FACE, ROUND, VERTEX, obstacle_features
+from apf_mujoco.planning.mechanisms import IMPROVED_FIELD
 from apf_mujoco.planning.scenario import Box, Cylinder
 from apf_mujoco.planning.world import WorldView, shape_polygon
 
@@ -126,8 +127,8 @@ def test_net_force_traditional_vs_improved_near_goal_obstacle():
     gfe = _features(world, goal)[:, 0].copy()
     f = _features(world, q)
     sides = np.zeros(len(f), dtype=np.int64)
-    trad = net_force(*q, *goal, f, gfe, sides, 0.3, 3.0, 2.0, 0.5, 0.4, 0.6, False)
-    imp = net_force(*q, *goal, f, gfe, sides, 0.3, 3.0, 2.0, 0.5, 0.4, 0.6, True)
+    trad = net_force(*q, *goal, f, gfe, sides, 0.3, 3.0, 2.0, 0.5, 0.4, 0.6, 0)
+    imp = net_force(*q, *goal, f, gfe, sides, 0.3, 3.0, 2.0, 0.5, 0.4, 0.6, IMPROVED_FIELD)
     att = improved_attractive_force(*q, *goal, 0.3, 3.0)
     assert imp == pytest.approx(att)  # only attraction left
     assert np.hypot(*trad) > np.hypot(*imp)  # traditional still repelled

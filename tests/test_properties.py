@@ -32,7 +32,14 @@ from apf_mujoco.bench.scenario_writer import scenario_to_dict, write_scenario
 from apf_mujoco.bench.shortest_path import bounded_shortest_path, shortest_path
 from apf_mujoco.planning.apf import apf_point_sequence, default_step_budget
 from apf_mujoco.planning.planners import PlanResult, plan
-from apf_mujoco.planning.scenario import Box, Cylinder, Scenario, load_scenario, scenario_from_dict
+from apf_mujoco.planning.scenario import (
+    Box,
+    Cylinder,
+    Scenario,
+    Tuning,
+    load_scenario,
+    scenario_from_dict,
+)
 from apf_mujoco.planning.world import WorldView
 
 settings.register_profile(
@@ -348,14 +355,38 @@ def test_success_only_at_the_goal_and_only_when_reachable(planner, scn):
         assert world.connected(case.start, case.goal)
 
 
+#: Clearance (m) of the passages a "wide" solvable world is solvable through.
+WIDE_MARGIN = 0.05
+
+
+def _wide_solvable(scn: Scenario) -> bool:
+    """Start and goal connected in free C-space with ``WIDE_MARGIN`` to spare (the
+    robot grown by it): no passage narrower than the narrowest wall the planner
+    follows (D0 halved twice, ``tuning.narrower_walls``)."""
+    case = scn.cases[0]
+    wide = WorldView.from_shapes(scn.world_size, scn.robot.radius + WIDE_MARGIN, scn.obstacles)
+    return (
+        wide.clearance(case.start) > 0.0
+        and wide.clearance(case.goal) > 0.0
+        and wide.connected(case.start, case.goal)
+    )
+
+
 @settings(max_examples=_few(3))
-@given(scn=scenarios(solvable=True))
+@given(scn=scenarios(solvable=True).filter(_wide_solvable))
 def test_planned_paths_are_no_shorter_than_the_optimum(scn):
+    # Measured on 3000 random solvable worlds: 205 are solvable only through a
+    # passage narrower than WIDE_MARGIN (the 7 of 2000 that every planner fails,
+    # with "wall_lap", are among them); on the other 2795 bidirectional-apf-rs
+    # always succeeds. So some planner must succeed here, and the comparison
+    # with the optimum is never skipped.
     case = scn.cases[0]
     world = WorldView.for_case(scn, case)
-    lengths = [length(r.path) for r in (_plan(scn, p, world) for p in PLANNERS) if r.success]
-    if not lengths:
-        return
+    results = {p: _plan(scn, p, world) for p in PLANNERS}
+    note({p: r.reason for p, r in results.items()})
+    lengths = [length(r.path) for r in results.values() if r.success]
+    assert lengths, "no planner reached the goal of a wide solvable world"
+    assert results["bidirectional-apf-rs"].success, results["bidirectional-apf-rs"].reason
     best = bounded_shortest_path(world, case.start, case.goal, upper=min(lengths))
     assert best.reachable
     assert best.length <= min(lengths) + 1e-6
@@ -415,8 +446,17 @@ def test_wall_following_does_not_cycle_between_the_same_stuck_points():
     case = scn.cases[0]
     world = WorldView.for_case(scn, case)
     # regression: the APF fell back into the same minimum after every leave and
-    # cycled until the step budget was spent (133 wall-follows in 2000 steps)
+    # cycled until the step budget was spent (133 wall-follows in 2000 steps).
+    # Measured now: the goal in 185 steps after 3 wall-follows.
     out = apf_point_sequence(world, case.start, case.goal, scn.params, max_steps=2000)
-    assert out.success or out.reason != "max_steps" or out.wall_follows <= 20, (
-        f"{out.reason} after {out.wall_follows} wall-follows"
+    assert (out.success, out.reason) == (True, ""), f"{out.reason} after {out.wall_follows}"
+    assert out.wall_follows <= 6
+    np.testing.assert_array_equal(out.points[-1], case.goal)
+    # what prevents the cycle is the leave-point memory: without it (a vanishing
+    # avoid_radius) the same world cycles again (measured: 56 wall-follows)
+    forgetful = Tuning(avoid_radius=1e-9)
+    out = apf_point_sequence(
+        world, case.start, case.goal, scn.params, max_steps=2000, tuning=forgetful
     )
+    assert (out.success, out.reason) == (False, "max_steps")
+    assert out.wall_follows > 20

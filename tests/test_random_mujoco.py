@@ -1,42 +1,59 @@
 """A sample of random solvable worlds driven in MuJoCo (issue: robustness).
 
-Zero contacts always; a success is only claimed at the goal; the success rate
-is reported (a larger sample: ``scripts/benchmark_random.py --mujoco``).
+Zero contacts always; a success is only claimed at the goal; and the success
+rate must stay at what was measured on this sample (a larger sample:
+``scripts/benchmark_random.py --mujoco``). Each test runs the episodes it
+needs itself (memoised, so the whole module drives every world once): any
+test can be run alone.
 """
 
 from __future__ import annotations
+
+from functools import cache
 
 import numpy as np
 import pytest
 
 from apf_mujoco.bench.random_worlds import random_scenario
-from apf_mujoco.sim.episode import run_episode
+from apf_mujoco.sim.episode import EpisodeResult, run_episode
 
-SEEDS = range(8)
-_outcomes: dict[int, bool] = {}
+SEEDS = range(40)
+#: Measured 38/40 reached the goal (seeds 22 and 29 end with "timeout": on 22
+#: the robot stops at a back-and-forth cusp of the plan near an obstacle, on 29
+#: the 130 m plan is longer than the 120 s time limit allows). Require >= 37/40.
+MIN_SUCCESSES = 37
+GOAL_TOL = 0.1  # run_episode's default
+
+
+@cache
+def _episode(seed: int) -> EpisodeResult:
+    scn = random_scenario(seed, n_obstacles=(5, 20))
+    return run_episode(scn, scn.cases[0], "improved-apf-rs")
 
 
 @pytest.mark.parametrize("seed", SEEDS)
 def test_random_world_is_driven_without_contact(seed):
-    scn = random_scenario(seed, n_obstacles=(5, 20))
-    case = scn.cases[0]
-    res = run_episode(scn, case, "improved-apf-rs")
+    case = random_scenario(seed, n_obstacles=(5, 20)).cases[0]
+    res = _episode(seed)
     assert not res.collided and res.contacts == [], res.contacts
+    np.testing.assert_allclose(res.path[0], case.start, atol=1e-6)
     if res.success:
-        assert np.hypot(*(np.asarray(res.path[-1]) - case.goal)) <= 0.1 + 1e-9
+        assert np.hypot(*(np.asarray(res.path[-1]) - case.goal)) <= GOAL_TOL + 1e-9
         assert res.reason == ""
     else:
-        assert res.reason  # a failure always says why
-    _outcomes[seed] = res.success
+        # a solvable world, planned successfully: the only way to fail is the clock
+        assert res.reason == "timeout", res.reason
+        assert np.hypot(*(np.asarray(res.path[-1]) - case.goal)) > GOAL_TOL
 
 
-def test_report_success_rate(capsys):
-    if len(_outcomes) < len(SEEDS):
-        pytest.skip("run together with test_random_world_is_driven_without_contact")
-    rate = sum(_outcomes.values()) / len(_outcomes)
+def test_success_rate_stays_at_the_measured_level(capsys):
+    results = {seed: _episode(seed) for seed in SEEDS}
+    wins = sum(r.success for r in results.values())
+    failed = sorted(s for s, r in results.items() if not r.success)
     with capsys.disabled():
         print(
-            f"\nrandom solvable worlds in MuJoCo: {sum(_outcomes.values())}/{len(_outcomes)} "
-            f"reached the goal ({rate:.0%}), 0 contacts"
+            f"\nrandom solvable worlds in MuJoCo: {wins}/{len(SEEDS)} reached the goal "
+            f"({wins / len(SEEDS):.0%}), 0 contacts; failed seeds: {failed}"
         )
-    assert rate >= 0.5  # a regression alarm, far below what the benchmark measures
+    assert all(not r.collided for r in results.values())
+    assert wins >= MIN_SUCCESSES, f"{wins}/{len(SEEDS)} reached the goal; failed seeds {failed}"

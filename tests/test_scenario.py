@@ -119,6 +119,7 @@ EXAMPLE_CASES = {
         "vertex",
         "u-trap-unknown",
     ],
+    "sensed_rules": ["rule-a", "rule-b", "rule-c", "rule-d"],
     "unreachable": ["walled-in"],
 }
 CONTRACT_FILES = contract_files()

@@ -57,7 +57,13 @@ def _names(model: mujoco.MjModel, obj: mujoco.mjtObj, n: int) -> list[str]:
 
 
 def test_example_scenario_files_exist():
-    assert [p.stem for p in EXAMPLE_FILES] == ["dynamic", "paper_like", "traps", "unreachable"]
+    assert [p.stem for p in EXAMPLE_FILES] == [
+        "dynamic",
+        "paper_like",
+        "sensed_rules",
+        "traps",
+        "unreachable",
+    ]
 
 
 @pytest.mark.parametrize("path", SCENARIO_FILES)

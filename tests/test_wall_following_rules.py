@@ -121,11 +121,12 @@ def test_replanner_keeps_its_side_at_a_repeated_stop():
 
     rp.rng = Alternating()
     scan, world = _sensed([_wall(-30.0, 30.0)])
-    head_on = np.array([[4.5, 5.0], [5.0, 5.0]])  # tendency straight at the wall: rule (d)
+    for x in np.linspace(4.5, 5.0, 6):  # five moves straight at the wall: rule (d)
+        rp.moves.record((x, 5.0))
     d = float(np.hypot(*(GOAL - Q)))
-    first = rp._enter_wall(world, Q, GOAL, d, head_on, scan)
-    again = rp._enter_wall(world, Q + np.array([0.0, 0.2]), GOAL, d, head_on, scan)
-    elsewhere = rp._enter_wall(world, Q + np.array([0.0, 0.8]), GOAL, d, head_on, scan)
+    first = rp._enter_wall(world, Q, GOAL, d, scan)
+    again = rp._enter_wall(world, Q + np.array([0.0, 0.2]), GOAL, d, scan)
+    elsewhere = rp._enter_wall(world, Q + np.array([0.0, 0.8]), GOAL, d, scan)
     assert first.rule == "d"
     assert again.direction == first.direction  # kept, although the draw said otherwise
     assert elsewhere.rule == "d"

@@ -27,7 +27,13 @@ PAPER: dict[str, dict[str, float]] = {
     "improved-apf": {"length_m": 32.12, "plan_time_ms": 2.1},
     "improved-apf-rs": {"length_m": 20.06, "plan_time_ms": 3.6},
 }
-OURS: tuple[str, ...] = ("apf", "improved-apf", "improved-apf-rs", "bidirectional-apf-rs")
+OURS: tuple[str, ...] = (
+    "apf",
+    "improved-apf",
+    "improved-apf-rs",
+    "bidirectional-apf",
+    "bidirectional-apf-rs",
+)
 PEER_LABELS: dict[str, str] = {"RRTConnect": "RRTConnect+simplify", "RRTstar": "RRT*+simplify"}
 MOVING_PLANNERS: tuple[str, ...] = ("improved-apf", "improved-apf-rs")
 PARAM_PLANNERS: tuple[str, ...] = ("improved-apf", "improved-apf-rs")

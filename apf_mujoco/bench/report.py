@@ -65,12 +65,13 @@ def _fig_static_bars(out: Path, scn: Scenario, st: dict[str, Any]) -> None:
     def peer(name: str, key: str) -> list[float]:
         return [c["peers"][name][key] for c in st["cases"]]
 
-    lengths = {
-        "improved APF": col("improved-apf", "length_m"),
-        "improved APF + RS": col("improved-apf-rs", "length_m"),
-        "bidirectional APF + RS": col("bidirectional-apf-rs", "length_m"),
+    labels = {
+        "improved APF": "improved-apf",
+        "improved APF + RS": "improved-apf-rs",
+        "bidirectional APF + RS": "bidirectional-apf-rs",
     }
-    times = {k: col(p, "plan_time_ms") for k, p in zip(lengths, OURS[1:], strict=True)}
+    lengths = {k: col(p, "length_m") for k, p in labels.items()}
+    times = {k: col(p, "plan_time_ms") for k, p in labels.items()}
     if st["peers"]["available"]:
         for k, label in PEER_LABELS.items():
             lengths[label] = peer(k, "length_m")
@@ -132,15 +133,18 @@ def _fig_parameters(out: Path, studies: dict[str, Any]) -> None:
         )
 
 
-def _fig_bidirectional(out: Path, bd: Sequence[dict[str, Any]]) -> None:
-    """Figs. 25-26: bidirectional vs one-way RS, length and plan-time ratio."""
+def _fig_bidirectional(out: Path, bd: Sequence[dict[str, Any]], paper: Sequence[dict]) -> None:
+    """Figs. 25-26: bidirectional vs one-way, length and plan-time ratio: the
+    paper's variant (improved-APF paths compared) and ours (RS paths)."""
     from apf_mujoco.bench.plotting import plot_bar_per_case
 
     plot_bar_per_case(
         [b["case"] for b in bd],
         {
+            "one-way improved APF": [b["one_way_m"] for b in paper],
+            "bidirectional improved APF (Section 5.2)": [b["bidirectional_m"] for b in paper],
             "one-way improved APF + RS": [b["one_way_m"] for b in bd],
-            "bidirectional APF + RS": [b["bidirectional_m"] for b in bd],
+            "bidirectional APF + RS (ours)": [b["bidirectional_m"] for b in bd],
         },
         out / "fig25_bidirectional_length.png",
         ylabel="path length [m]",
@@ -148,7 +152,10 @@ def _fig_bidirectional(out: Path, bd: Sequence[dict[str, Any]]) -> None:
     )
     plot_bar_per_case(
         [b["case"] for b in bd],
-        {"bidirectional / one-way": [b["time_ratio"] for b in bd]},
+        {
+            "improved APF (Section 5.2)": [b["time_ratio"] for b in paper],
+            "improved APF + RS (ours)": [b["time_ratio"] for b in bd],
+        },
         out / "fig26_bidirectional_time.png",
         ylabel="plan time ratio",
         title="Bidirectional / one-way planning time (Fig. 26)",
@@ -172,7 +179,8 @@ def figures(
     _fig_static_bars(out, scn, data["static"])
     _fig_moving(out, data["moving"]["cases"])
     _fig_parameters(out, data["parameters"]["studies"])
-    _fig_bidirectional(out, data["bidirectional"]["cases"])
+    bd = data["bidirectional"]
+    _fig_bidirectional(out, bd["cases"], bd.get("paper_cases", bd["cases"]))
     return [f for f in FIGURES if (out / f).exists()]
 
 
@@ -228,7 +236,9 @@ def _md_header(meta: dict[str, Any]) -> list[str]:
         "",
         "Lengths are metres, with the ratio to the true shortest collision-free path of "
         "the robot centre in C-space in brackets (visibility graph; a lower bound, so "
-        "every ratio is >= 1). Means are over the cases a planner succeeded in.",
+        "every ratio is >= 1). Every per-case plan time is a median over repeated plans; "
+        "the mean rows are means over the cases: of the lengths and ratios over the cases a "
+        "planner succeeded in, of the per-case median plan times over all cases.",
         "",
     ]
 
@@ -276,7 +286,7 @@ def _md_length_table(st: dict[str, Any]) -> list[str]:
     m = st["means"]
     rows.append(
         [
-            "**mean**",
+            "**mean over cases**",
             _f(m["shortest_m"]),
             f"{m['apf']['successes']}/{m['apf']['cases']} ok",
             *(_mean_len_cell(m[p]) for p in OURS[1:]),
@@ -310,7 +320,7 @@ def _md_time_table(st: dict[str, Any]) -> list[str]:
     m = st["means"]
     rows.append(
         [
-            "**mean**",
+            "**mean of the medians**",
             *(_times(m[p]) for p in OURS),
             *(_f(m[k]["plan_time_ms"], 1) for k in peer_keys),
         ]
@@ -326,7 +336,8 @@ def _md_time_table(st: dict[str, Any]) -> list[str]:
         ]
     )
     return [
-        "### Plan time, ms (Fig. 15): ours warm / cold; OMPL whole call",
+        "### Plan time, ms (Fig. 15): per case, ours median warm / median cold; "
+        "OMPL median whole call",
         "",
         *_table(head, rows),
         "",
@@ -374,7 +385,9 @@ def _md_equal_time(eq: dict[str, Any] | None, means: dict[str, Any]) -> list[str
         f"{_f(ours_rs['ratio'], 3)}. (An RRT* call takes longer than its budget: "
         "set-up and simplification come on top.)",
         "",
-        *_table(["case", "budget ms", "RRT* successes", "median m (ratio)", "call ms"], rows),
+        *_table(
+            ["case", "budget ms", "RRT* successes", "median m (ratio)", "median call ms"], rows
+        ),
         "",
     ]
 
@@ -445,8 +458,7 @@ def _md_parameters(pr: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _md_bidirectional(bd: dict[str, Any]) -> list[str]:
-    """The section of Figs. 25-26: one-way vs bidirectional length and time per case."""
+def _md_bidirectional_rows(cases: Sequence[dict[str, Any]], bm: dict[str, Any]) -> list[list]:
     rows = [
         [
             b["case"],
@@ -458,12 +470,11 @@ def _md_bidirectional(bd: dict[str, Any]) -> list[str]:
             _f(b["bidirectional_ms"], 3),
             _f(b["time_ratio"], 2),
         ]
-        for b in bd["cases"]
+        for b in cases
     ]
-    bm = bd["means"]
     rows.append(
         [
-            "**mean**",
+            "**mean over cases**",
             "",
             "",
             _f(bm["length_ratio"], 3),
@@ -473,21 +484,40 @@ def _md_bidirectional(bd: dict[str, Any]) -> list[str]:
             _f(bm["time_ratio"], 2),
         ]
     )
-    head = [
-        "case",
-        "one-way RS m",
-        "bidirectional m",
-        "length ratio",
-        "kept",
-        "one-way ms",
-        "bidirectional ms",
-        "time ratio",
-    ]
+    return rows
+
+
+def _md_bidirectional(bd: dict[str, Any]) -> list[str]:
+    """The section of Figs. 25-26: one-way vs bidirectional length and time per
+    case, the paper's variant (improved-APF paths) and ours (RS paths)."""
+    tables: list[str] = []
+    variants = [("ours: RS paths compared", "one-way RS m", bd["cases"], bd["means"])]
+    if "paper_cases" in bd:
+        variants.insert(
+            0,
+            (
+                "Section 5.2: improved-APF paths compared (`bidirectional-apf`)",
+                "one-way improved APF m",
+                bd["paper_cases"],
+                bd["paper_means"],
+            ),
+        )
+    for title, one_way, cases, means in variants:
+        head = [
+            "case",
+            one_way,
+            "bidirectional m",
+            "length ratio",
+            "kept",
+            "one-way median ms",
+            "bidirectional median ms",
+            "time ratio",
+        ]
+        tables += [f"{title}:", "", *_table(head, _md_bidirectional_rows(cases, means)), ""]
     return [
         "## Bidirectional (Figs. 25-26)",
         "",
-        *_table(head, rows),
-        "",
+        *tables,
         "![Fig. 25](fig25_bidirectional_length.png) ![Fig. 26](fig26_bidirectional_time.png)",
         "",
     ]
@@ -521,28 +551,45 @@ def _md_tuning(tuning: dict[str, dict[str, Any]]) -> list[str]:
         "a scenario file's `tuning:` block):",
         "",
     ]
-    rows = [[k, *(format(tuning[n][k], "g") for n in names)] for k in tuning[names[0]]]
+    rows = [[k, *(_tuning_value(tuning[n][k]) for n in names)] for k in tuning[names[0]]]
     return lines + _table(["field", *(f"`{n}`" for n in names)], rows)
 
 
+def _tuning_value(v: Any) -> str:
+    """A tuning value for the table: a number, or the list of switched-off mechanisms."""
+    if isinstance(v, list):
+        return ", ".join(v) or "(none)"
+    return format(v, "g")
+
+
 def summary_table(data: dict[str, Any]) -> str:
-    """The headline: means over the static cases next to the paper's."""
+    """The headline: means over the static cases next to the paper's.
+
+    Lengths and ratios: means over the cases a planner succeeded in (and the max
+    ratio); plan time: the mean over all cases of each case's median warm plan time.
+    """
     st = data["static"]
     m = st["means"]
     rows = [(p, p) for p in OURS]
     rows += [(k, PEER_LABELS[k]) for k in _peer_keys(st)]
     head = (
-        f"{'planner':<22} {'success':>7} {'mean m':>7} {'ratio':>6} {'max':>6} "
-        f"{'plan ms':>8}  paper (C++)"
+        f"{'planner':<22} {'success':>7} {'mean m':>7} {'mean ratio':>10} {'max ratio':>9} "
+        f"{'mean ms':>8}  paper (C++, means)"
     )
-    lines = [f"{st['scenario']}: means over {len(st['cases'])} static cases", head, "-" * len(head)]
+    lines = [
+        f"{st['scenario']}: means over {len(st['cases'])} static cases (ratio = length / "
+        "shortest: mean and max over the successful cases; mean ms = mean over the cases "
+        "of each case's median warm plan time)",
+        head,
+        "-" * len(head),
+    ]
     for key, label in rows:
         s = m[key]
         paper = PAPER.get(key)
         ref = f"{paper['length_m']:.2f} m, {paper['plan_time_ms']:.1f} ms" if paper else "-"
         lines.append(
             f"{label:<22} {s['successes']:>4}/{s['cases']:<2} {_f(s['length_m']):>7} "
-            f"{_f(s['ratio'], 3):>6} {_f(s['max_ratio'], 3):>6} "
+            f"{_f(s['ratio'], 3):>10} {_f(s['max_ratio'], 3):>9} "
             f"{_f(s['plan_time_ms'], 3):>8}  {ref}"
         )
     lines.append(f"{'shortest path':<22} {'':>7} {_f(m['shortest_m']):>7}")

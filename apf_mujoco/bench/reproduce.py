@@ -10,7 +10,8 @@ and one PNG per figure into an output folder:
 =====================  =====================================================
 static (Figs. 13-15)   the ten ``paper_like`` cases: success of the
                        traditional ``apf``; path length of ``improved-apf``,
-                       ``improved-apf-rs`` and ``bidirectional-apf-rs``, each
+                       ``improved-apf-rs``, ``bidirectional-apf`` and
+                       ``bidirectional-apf-rs``, each
                        over the true shortest path; median plan times; means
                        next to the paper's 32.12 m / 20.06 m and 2.1 / 3.6 ms
                        (C++). ``fig13_paths.png``, ``fig14_path_length.png``,
@@ -22,11 +23,12 @@ peers                  OMPL RRTConnect and RRT* (each + ``simplifyMax``) on the
 moving (Fig. 17)       control steps to catch each moving target of
                        ``dynamic.yaml`` in MuJoCo, improved APF with and
                        without RS. ``fig17_time_steps.png``
-parameters (22-24)     path length on cases c1-c3 as ``k``, ``eta`` and
-                       ``rho0`` vary. ``fig22_k.png``, ``fig23_eta.png``,
+parameters (Figs.      path length on cases c1-c3 as ``k``, ``eta`` and
+22-24)                 ``rho0`` vary. ``fig22_k.png``, ``fig23_eta.png``,
                        ``fig24_rho0.png``
-bidirectional (25-26)  bidirectional vs one-way RS: length and plan-time
-                       ratio. ``fig25_bidirectional_length.png``,
+bidirectional (Figs.   bidirectional vs one-way: length and plan-time ratio,
+25-26)                 the paper's variant (improved-APF paths compared) and
+                       ours (RS paths). ``fig25_bidirectional_length.png``,
                        ``fig26_bidirectional_time.png``
 =====================  =====================================================
 
@@ -618,8 +620,10 @@ def _parameter_section(cfg: RunConfig, res: dict) -> dict[str, Any]:
     return {"cases": list(cfg.param_cases), "planners": list(PARAM_PLANNERS), "studies": studies}
 
 
-def _bidirectional_pair(case: dict[str, Any]) -> dict[str, Any]:
-    one, bi = case["planners"]["improved-apf-rs"], case["planners"]["bidirectional-apf-rs"]
+def _bidirectional_pair(
+    case: dict[str, Any], one_way: str = "improved-apf-rs", both: str = "bidirectional-apf-rs"
+) -> dict[str, Any]:
+    one, bi = case["planners"][one_way], case["planners"][both]
     return {
         "case": case["case"],
         "one_way_m": one["length_m"],
@@ -635,16 +639,25 @@ def _bidirectional_pair(case: dict[str, Any]) -> dict[str, Any]:
 
 
 def _bidirectional_section(static_cases: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Figs. 25-26: ``results.json["bidirectional"]``."""
-    pairs = [_bidirectional_pair(c) for c in static_cases]
-    ok_pairs = [b for b in pairs if math.isfinite(b["length_ratio"])]
-    return {
-        "cases": pairs,
-        "means": {
+    """Figs. 25-26: ``results.json["bidirectional"]``: ``cases``/``means`` ours
+    (RS paths compared), ``paper_cases``/``paper_means`` Section 5.2's variant
+    (improved-APF paths compared, planner ``bidirectional-apf``)."""
+
+    def means(pairs: list[dict[str, Any]]) -> dict[str, Any]:
+        ok_pairs = [b for b in pairs if math.isfinite(b["length_ratio"])]
+        return {
             "length_ratio": _mean([b["length_ratio"] for b in ok_pairs]),
             "shorter": sum(b["length_ratio"] < 1.0 - 1e-9 for b in ok_pairs),
             "time_ratio": _mean([b["time_ratio"] for b in pairs]),
-        },
+        }
+
+    pairs = [_bidirectional_pair(c) for c in static_cases]
+    paper = [_bidirectional_pair(c, "improved-apf", "bidirectional-apf") for c in static_cases]
+    return {
+        "cases": pairs,
+        "means": means(pairs),
+        "paper_cases": paper,
+        "paper_means": means(paper),
     }
 
 

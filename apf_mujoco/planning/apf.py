@@ -1,14 +1,16 @@
 """APF stepping: the point sequence of the traditional or the improved APF.
 
-The robot follows the net force of eq. (12) (paper Section 3.1) in steps of
-fixed length ``step`` (Table 1's step size): ``q_{i+1} = q_i + step * F(q_i) /
-|F(q_i)|``, stopped when the goal is within one step, when the robot is stuck
-(:mod:`apf_mujoco.planning.local_minimum`) or when the step budget is spent. A
-step that would end inside or cross a C-space obstacle is never taken: the
-loop stops with ``BLOCKED`` instead, which the improved planner treats like a
-local minimum. The improved planner escapes every stop by wall-following
-(Section 3.2, Fig. 7: :mod:`apf_mujoco.planning.wall_following`), remembering
-its stops and leave points in an :class:`~apf_mujoco.planning.escape.EscapeState`.
+The robot follows the net force -- eq. (12) for the traditional APF (paper
+Section 3.1), eq. (20) for the improved one (Section 3.2.2) -- in steps of
+fixed length ``step`` (Table 1's step size; steps 1-5 of Section 3.4):
+``q_{i+1} = q_i + step * F(q_i) / |F(q_i)|``, stopped when the goal is within
+one step, when the robot is stuck (:mod:`apf_mujoco.planning.local_minimum`) or
+when the step budget is spent. A step that would end inside or cross a C-space
+obstacle is never taken: the loop stops with ``BLOCKED`` instead, which the
+improved planner treats like a local minimum. The improved planner escapes
+every stop by wall-following (Section 3.3, Fig. 7:
+:mod:`apf_mujoco.planning.wall_following`), remembering its stops and leave
+points in an :class:`~apf_mujoco.planning.escape.EscapeState`.
 
 The loop is compiled (numba); one call runs until an event, so a whole plan
 costs a handful of Python calls.
@@ -33,6 +35,7 @@ from apf_mujoco.planning.local_minimum import (
     lacks_progress,
     stuck_criteria,
 )
+from apf_mujoco.planning.mechanisms import field_mask
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.wall_following import WallFollowResult, follow_wall_known
 from apf_mujoco.planning.world import WorldView
@@ -92,11 +95,12 @@ def _would_collide(qx, qy, nx, ny, feats, w, step):
 
 
 @njit(cache=True)
-def apf_steps(qx, qy, gx, gy, w, params, criteria, improved, out):
+def apf_steps(qx, qy, gx, gy, w, params, criteria, field, out):
     """Step the APF from ``q`` towards ``g`` in world ``w``, writing points into ``out``.
 
     ``params`` = :func:`field_params`, ``criteria`` =
-    :func:`~apf_mujoco.planning.local_minimum.stuck_criteria`. ``out[0]`` is
+    :func:`~apf_mujoco.planning.local_minimum.stuck_criteria`, ``field`` =
+    :func:`~apf_mujoco.planning.mechanisms.field_mask`. ``out[0]`` is
     ``q``; at most ``len(out) - 1`` steps are taken. Returns ``(n_points,
     status)``, the status a :class:`StepStatus` (``MAX_STEPS`` when ``out``
     filled up).
@@ -125,12 +129,10 @@ def apf_steps(qx, qy, gx, gy, w, params, criteria, improved, out):
         if n >= out.shape[0]:
             return n, _MAX_STEPS
         obstacle_features(qx, qy, w, feats)
-        fx, fy = net_force(
-            qx, qy, gx, gy, feats, gclear, sides, k, d, eta, rho0, d_ob, d_gr, improved
-        )
-        if is_local_minimum(fx, fy, criteria[0]):
-            return n, _LOCAL_MINIMUM
+        fx, fy = net_force(qx, qy, gx, gy, feats, gclear, sides, k, d, eta, rho0, d_ob, d_gr, field)
         fnorm = math.sqrt(fx * fx + fy * fy)
+        if is_local_minimum(fx, fy, criteria[0]) or not fnorm > 0.0:
+            return n, _LOCAL_MINIMUM  # (a zero force has no direction even untested)
         nx = qx + step * fx / fnorm
         ny = qy + step * fy / fnorm
         if _would_collide(qx, qy, nx, ny, feats, w, step):  # never inside an obstacle
@@ -239,6 +241,7 @@ def apf_point_sequence(
     tuning = tuning or Tuning()
     crit = stuck_criteria(tuning)
     prm = field_params(params)
+    field = field_mask(improved, tuning.without)
     budget = max_steps if max_steps is not None else default_step_budget(world, params.step, tuning)
     g = np.asarray(goal, dtype=np.float64)
     seq = _PointSequence(np.asarray(start, dtype=np.float64).copy(), budget)
@@ -247,7 +250,7 @@ def apf_point_sequence(
     while True:
         out = np.empty((seq.left + 1, 2))
         q = seq.q
-        n, code = apf_steps(q[0], q[1], g[0], g[1], world.kernel, prm, crit, improved, out)
+        n, code = apf_steps(q[0], q[1], g[0], g[1], world.kernel, prm, crit, field, out)
         status = StepStatus(code)
         seq.add(out[1:n])
         if status == StepStatus.REACHED:

@@ -1,10 +1,14 @@
-"""Bidirectional improved APF + RS (paper Section 5.2, Figs. 25-26).
+"""Bidirectional improved APF (paper Section 5.2, Figs. 25-26).
 
-Plan start->goal and goal->start with the improved APF, shorten both with
-regression search, and keep the shorter (the reverse plan is turned round, so
-the result always runs start->goal). An APF that reaches a local minimum from
-one side often flows freely from the other, so this both shortens paths and
-raises the success rate, at about twice the planning time.
+Section 5.2 plans start->goal and goal->start with the improved APF, compares
+the two paths' lengths and keeps the shorter: the planner
+``bidirectional-apf``. Ours, ``bidirectional-apf-rs``, shortens both with
+regression search first and compares the RS paths, since RS is what the robot
+drives; the direction with the longer APF path often has the shorter RS path.
+The reverse plan is turned round, so the result always runs start->goal. An
+APF that reaches a local minimum from one side often flows freely from the
+other, so this both shortens paths and raises the success rate. It costs
+two plans; the paper's Fig. 26 reports ten times the one-way time.
 """
 
 from __future__ import annotations
@@ -30,11 +34,11 @@ class OneWayPlan:
 
 
 def pick_shorter(forward: OneWayPlan, backward: OneWayPlan) -> tuple[OneWayPlan, str]:
-    """The better of the two plans (a success beats a failure; then the shorter
-    RS path), with ``"forward"`` or ``"backward"`` naming the one kept. The
-    backward plan is returned reversed so it runs start->goal. When both fail
-    the forward attempt is returned (a failed backward plan does not start at
-    the start)."""
+    """The better of the two plans (a success beats a failure; then the shorter ``path``:
+    the RS path, or the APF path when RS is not used), with ``"forward"`` or
+    ``"backward"`` naming the one kept. The backward plan is returned reversed so it
+    runs start->goal. When both fail the forward attempt is returned (a failed backward
+    plan does not start at the start)."""
     back = dataclasses.replace(
         backward, apf_path=backward.apf_path[::-1].copy(), path=backward.path[::-1].copy()
     )

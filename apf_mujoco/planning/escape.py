@@ -1,7 +1,7 @@
 """The memory of wall-following escapes: stops, their directions, leave points.
 
-The paper escapes every local minimum by following the wall (Sections
-3.2-3.3, Figs. 7-8) "until it escapes from the local minima", without saying
+The paper escapes every local minimum by following the wall (Section
+3.3, Figs. 7-8) "until it escapes from the local minima", without saying
 when that is; run naively, a robot can cycle between two stops for ever
 (leave, fall back into the same minimum, leave the same way).
 :class:`EscapeState` is what one plan -- or one episode of replanning --
@@ -111,7 +111,9 @@ class EscapeState:
 
     @property
     def avoid(self) -> np.ndarray:
-        """The leave points as an (n, 2) array."""
+        """The leave points as an (n, 2) array (none with ``leave_memory`` switched off)."""
+        if not self.tuning.enabled("leave_memory"):
+            return np.zeros((0, 2))
         return np.asarray(self.leave_points, dtype=float).reshape(-1, 2)
 
 

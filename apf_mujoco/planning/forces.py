@@ -30,6 +30,11 @@ import math
 from numba import njit
 
 from apf_mujoco.planning.geometry import FACE
+from apf_mujoco.planning.mechanisms import (
+    REPULSION_VANISHING,
+    SATURATED_ATTRACTION,
+    TANGENTIAL_REPULSION,
+)
 
 #: sin(15 deg): attraction within 15 degrees of dead-ahead counts as a tie (turn left).
 TANGENT_DEAD_BAND = 0.2588
@@ -63,7 +68,7 @@ def improved_attractive_force(qx, qy, gx, gy, k, d):
 
 @njit(cache=True)
 def repulsive_magnitude(rho, eta, rho0):
-    """Traditional repulsion magnitude, eqs. (6)-(8) (Khatib).
+    """Traditional repulsion magnitude, eqs. (7)-(8) (Khatib).
 
     ``|F_rep| = eta (1/rho - 1/rho0) / rho^2`` for ``rho <= rho0``, else 0;
     the force points from the obstacle's closest point towards the robot.
@@ -117,17 +122,18 @@ def net_force(
     rho0,
     d_ob,
     d_gr,
-    improved,
+    field,
 ):
     """Total force at ``q``: attraction plus the repulsion of every obstacle.
 
     ``features`` is the per-obstacle ``[rho, nx, ny, kind]`` table of
     :func:`apf_mujoco.planning.geometry.obstacle_features`; ``goal_clearances`` the
     goal's clearance per obstacle; ``sides`` the tangent side memory (updated in
-    place). ``improved=False`` gives the traditional APF (eqs. (4), (8), (12));
-    ``improved=True`` the improved one (eqs. (16), (20) and Figs. 5-6).
+    place). ``field`` is the mask of :func:`apf_mujoco.planning.mechanisms.field_mask`:
+    0 gives the traditional APF (eqs. (4), (8), (12)); ``IMPROVED_FIELD`` the
+    improved one (eqs. (16), (20) and Figs. 5-6); other masks leave remedies out.
     """
-    if improved:
+    if field & SATURATED_ATTRACTION:
         fx, fy = improved_attractive_force(qx, qy, gx, gy, k, d)
     else:
         fx, fy = attractive_force(qx, qy, gx, gy, k)
@@ -139,12 +145,14 @@ def net_force(
         if rho >= rho0:
             sides[i] = 0
             continue
-        if improved and repulsion_vanishes(goal_clearances[i], rho_g, d_ob, d_gr):
+        if field & REPULSION_VANISHING and repulsion_vanishes(
+            goal_clearances[i], rho_g, d_ob, d_gr
+        ):
             continue
         m = repulsive_magnitude(rho, eta, rho0)
         nx = features[i, 1]
         ny = features[i, 2]
-        if improved and features[i, 3] != FACE and nx * ax + ny * ay < 0.0:
+        if field & TANGENTIAL_REPULSION and features[i, 3] != FACE and nx * ax + ny * ay < 0.0:
             # attraction presses the robot onto a vertex or a circle: turn the
             # repulsion to the tangent instead of pushing straight back (Figs. 5-6)
             tx, ty, side = tangential_direction(nx, ny, ax, ay, sides[i])

@@ -131,7 +131,7 @@ def obstacle_features(qx, qy, w, out):
 
     ``clearance`` is the C-space distance rho of eq. (6) from ``q`` to that
     obstacle, ``(nx, ny)`` the unit vector from its closest point towards ``q``
-    (the direction of the repulsive force, eq. (10)). Border walls and point
+    (the direction of the repulsive force, eq. (8)). Border walls and point
     groups that do not exist get clearance ``inf``.
     """
     boxes = w.boxes

@@ -1,4 +1,4 @@
-"""Detecting local minima and oscillation of the APF (paper Section 3.1, eqs. (13)-(14)).
+"""Detecting local minima and oscillation of the APF (paper Section 3.1, eq. (14)).
 
 The paper tests the potential and the force: eq. (13) ``|U(q)| <= eps`` and
 eq. (14) ``|F(q)| <= eps``. We use eq. (14) (:func:`is_local_minimum`): the
@@ -48,14 +48,17 @@ STUCK = frozenset(
 
 def stuck_criteria(tuning: Tuning) -> np.ndarray:
     """The stuck-test thresholds in the order the compiled stepping loop reads them:
-    ``[force_eps, oscillation_window, oscillation_fraction, progress_window, progress_min]``."""
+    ``[force_eps, oscillation_window, oscillation_fraction, progress_window, progress_min]``.
+
+    A test switched off (``tuning.without``: ``force_test``, ``oscillation_test``,
+    ``progress_test``) gets a threshold it can never meet; a NaN force still stops."""
     return np.array(
         [
-            tuning.force_eps,
+            tuning.force_eps if tuning.enabled("force_test") else -1.0,
             tuning.oscillation_window,
-            tuning.oscillation_fraction,
+            tuning.oscillation_fraction if tuning.enabled("oscillation_test") else 0.0,
             tuning.progress_window,
-            tuning.progress_min,
+            tuning.progress_min if tuning.enabled("progress_test") else -math.inf,
         ],
         dtype=np.float64,
     )

@@ -1,4 +1,4 @@
-"""Perception: rangefinder readings -> obstacle evidence in the world frame (Sections 3.3, 4.6).
+"""Perception: rangefinder readings -> obstacle evidence in the world frame (Sections 3.3, 4.5-4.6).
 
 A :class:`Scan` is one reading of the ring of rangefinders: the ray origin
 (the robot centre), the ray directions (world frame, in ring order) and the

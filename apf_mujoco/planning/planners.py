@@ -4,7 +4,9 @@
 ``apf``                    traditional APF (Khatib), no escape: the baseline
 ``improved-apf``           improved fields + wall-following (Sections 3.2-3.3)
 ``improved-apf-rs``        improved APF + regression search (default, 3.4)
-``bidirectional-apf-rs``   both directions, keep the shorter (Section 5.2)
+``bidirectional-apf``      both directions, keep the shorter improved-APF path
+                           (Section 5.2, as the paper does it)
+``bidirectional-apf-rs``   both directions, keep the shorter RS path (ours)
 =========================  ==================================================
 
 In a known world the improved planners first check that the goal lies in the
@@ -30,7 +32,13 @@ from apf_mujoco.planning.regression_search import regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
 from apf_mujoco.planning.world import WorldView
 
-PLANNERS: tuple[str, ...] = ("apf", "improved-apf", "improved-apf-rs", "bidirectional-apf-rs")
+PLANNERS: tuple[str, ...] = (
+    "apf",
+    "improved-apf",
+    "improved-apf-rs",
+    "bidirectional-apf",
+    "bidirectional-apf-rs",
+)
 DEFAULT_PLANNER = "improved-apf-rs"
 
 
@@ -130,8 +138,11 @@ def _plan_one_way(world, s, g, params, tuning, planner) -> tuple[OneWayPlan, str
         return OneWayPlan(out.points, out.points, out.success, out.reason, 0), "forward"
     if world.has_geometry and not world.connected(s, g):
         return OneWayPlan(s[None], s[None], False, "unreachable"), "forward"
-    if planner == "bidirectional-apf-rs":
-        return bidirectional(lambda a, b: _one_way(world, params, tuning, True, a, b), s, g)
+    if planner in ("bidirectional-apf", "bidirectional-apf-rs"):
+        # Section 5.2 compares the two improved-APF paths ("bidirectional-apf");
+        # ours compares the two paths after RS
+        rs = planner == "bidirectional-apf-rs"
+        return bidirectional(lambda a, b: _one_way(world, params, tuning, rs, a, b), s, g)
     return _one_way(world, params, tuning, planner == "improved-apf-rs", s, g), "forward"
 
 

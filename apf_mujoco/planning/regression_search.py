@@ -4,7 +4,10 @@ The paper's algorithm (steps 6-21 of Section 3.4), greedily: from the current
 anchor, connect to ever later APF points while the segment stays feasible --
 it crosses no obstacle and keeps a C-space clearance of at least ``D0`` from
 every obstacle; the last
-feasible point becomes the next anchor, until the goal is an anchor. The
+feasible point becomes the next anchor, until the goal is an anchor. That is
+the Fig. 9 prose ("T_i is the terminative point", Fig. 9(g)-(h)); step 12 read
+literally would restart from T_j, the first infeasible point, and keep a
+segment that crosses the obstacle. The
 segment from an anchor to the very next APF point is always kept, even when it
 is closer than ``D0`` to an obstacle (the APF itself went there safely), so RS
 never fails and never makes the path longer.

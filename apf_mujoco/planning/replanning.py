@@ -19,7 +19,8 @@ Across steps it keeps the wall-following mode and the same
 once the APF is stuck at the robot's position (or the robot stalls for
 ``tuning.stall_steps`` control steps), the robot follows the wall (known world:
 the shorter side, Fig. 7; partial/unknown: rules (a)-(d) of Section 3.3, from
-the scan and the moving tendency of the last five APF steps) until leaving is
+the scan and the moving tendency of the robot's own last five moves,
+:class:`~apf_mujoco.planning.tendency.MovingTendency`) until leaving is
 safe and brings it closer to the target than at any earlier stop; back at an
 earlier stop it keeps that stop's direction, and it never leaves again near an
 earlier leave point. While the APF is stuck further ahead, the plan leads to
@@ -40,6 +41,7 @@ from apf_mujoco.planning.perception import ObstacleMemory, Scan, scan_obstacles
 from apf_mujoco.planning.planners import PlannerError, PlanResult, finite_point
 from apf_mujoco.planning.regression_search import regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
+from apf_mujoco.planning.tendency import MovingTendency
 from apf_mujoco.planning.wall_following import (
     WallFollowResult,
     choose_side_sensed,
@@ -92,6 +94,8 @@ class Replanner:
         self.escape = EscapeState(self.params, self.tuning)
         self.wall: WallMode | None = None
         self.progress: deque[float] = deque(maxlen=self.tuning.stall_steps)
+        #: The robot's latest five moves (rule (c) of Section 3.3).
+        self.moves = MovingTendency(self.params.step)
         self.last_view: WorldView = self.static_view
 
     @property
@@ -123,6 +127,7 @@ class Replanner:
         t0 = time.perf_counter()
         here = finite_point("robot position", q)
         g = finite_point("target", target)
+        self.moves.record(here)
         view = self.view(t, scan)
         self.last_view = view
         dist = float(np.hypot(*(g - here)))
@@ -131,7 +136,7 @@ class Replanner:
             ahead = self._apf(view, here, g)
             if self.planner == "apf" or not (self._stuck_here(ahead, here) or stalled):
                 return self._result(t0, ahead.points, ahead.success, ahead.reason, view)
-            self.wall = self._enter_wall(view, here, g, dist, ahead.points, scan)
+            self.wall = self._enter_wall(view, here, g, dist, scan)
             self.progress.clear()
         wf = self._follow(view, here, g)
         if not wf.left:
@@ -171,9 +176,9 @@ class Replanner:
         )
 
     # --------------------------------------------------------------- helpers
-    def _enter_wall(self, view: WorldView, q, g, dist: float, pts, scan) -> WallMode:
+    def _enter_wall(self, view: WorldView, q, g, dist: float, scan) -> WallMode:
         esc = self.escape.begin(q, dist, view.clearance(q))
-        direction, rule = self._choose_side(view, q, g, pts, scan, esc.offset)
+        direction, rule = self._choose_side(view, q, g, scan, esc.offset)
         if esc.direction:
             # back where wall-following started before: keep circulating the
             # same way, or the robot could swing between two sides for ever
@@ -181,12 +186,10 @@ class Replanner:
         self.escape.chose(esc, direction, rule)
         return WallMode(esc, direction, rule)
 
-    def _choose_side(self, view: WorldView, q, g, pts, scan, offset: float) -> tuple[int, str]:
+    def _choose_side(self, view: WorldView, q, g, scan, offset: float) -> tuple[int, str]:
         if self.knowledge == "known" or scan is None:
-            return shorter_side(view, q, g, offset, self.params.step), "shorter"
-        tail = pts[-6:] if len(pts) >= 6 else pts
-        tendency = tail[-1] - tail[0]
-        choice = choose_side_sensed(view, scan, q, g, tendency, self.rng, self.tuning)
+            return shorter_side(view, q, g, offset, self.params.step, self.tuning), "shorter"
+        choice = choose_side_sensed(view, scan, q, g, self.moves.vector(), self.rng, self.tuning)
         return choice.direction, choice.rule
 
     def _follow(self, view: WorldView, q, g) -> WallFollowResult:

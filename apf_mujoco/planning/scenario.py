@@ -28,6 +28,8 @@ from typing import Any, Literal, TypeVar, get_args
 
 import yaml
 
+from apf_mujoco.planning.mechanisms import MECHANISMS, unknown_mechanisms
+
 __all__ = [
     "Box",
     "Case",
@@ -241,7 +243,7 @@ class Tuning:
     multiple of ``params.step``) or ``_fraction`` (of the wall clearance).
     """
 
-    # Stuck tests (Section 3.1, eqs. (13)-(14) and our no-progress test).
+    # Stuck tests (Section 3.1, eq. (14); the oscillation and no-progress tests are ours).
     #: Eq. (14): ``|F| <= force_eps`` is a local minimum.
     force_eps: float = 1e-3
     #: Oscillation: net displacement over this many steps ...
@@ -253,7 +255,7 @@ class Tuning:
     #: ... is not beaten by this much (m).
     progress_min: float = 0.1
 
-    # Wall-following (Sections 3.2-3.3).
+    # Wall-following (Section 3.3, Figs. 7-8).
     #: Leaving needs the straight line to the goal free for this far (m); a goal
     #: within it and in plain sight is approached straight (the final approach).
     leave_lookahead: float = 1.0
@@ -300,8 +302,15 @@ class Tuning:
     #: Step budget of one plan, in world perimeters.
     budget_perimeters: float = 25.0
 
+    #: Mechanisms switched off (ablation studies): names of
+    #: :data:`apf_mujoco.planning.mechanisms.MECHANISMS`.
+    without: frozenset[str] = frozenset()
+
     def __post_init__(self) -> None:
+        self._check_without()
         for f in dataclasses.fields(self):
+            if f.name == "without":
+                continue
             v = getattr(self, f.name)
             name = f"tuning.{f.name}"
             if f.type in ("int", int):
@@ -316,9 +325,30 @@ class Tuning:
                 raise TuningError(f"{name}: must be a fraction in (0, 1], got {v!r}")
             object.__setattr__(self, f.name, float(v))
 
-    def as_dict(self) -> dict[str, float | int]:
+    def _check_without(self) -> None:
+        v = self.without
+        if isinstance(v, str) or not isinstance(v, (list, tuple, set, frozenset)):
+            raise TuningError(
+                f"tuning.without: must be a list of mechanism names, got {_describe(v)}"
+            )
+        bad = [n for n in v if not isinstance(n, str)]
+        bad += unknown_mechanisms(n for n in v if isinstance(n, str))
+        if bad:
+            raise TuningError(
+                f"tuning.without: unknown mechanism {bad[0]!r}; choose from: "
+                + ", ".join(MECHANISMS)
+            )
+        object.__setattr__(self, "without", frozenset(v))
+
+    def enabled(self, mechanism: str) -> bool:
+        """Whether ``mechanism`` (a name of :data:`MECHANISMS`) is switched on."""
+        return mechanism not in self.without
+
+    def as_dict(self) -> dict[str, float | int | list[str]]:
         """Every value by name (for results files)."""
-        return dataclasses.asdict(self)
+        out: dict[str, float | int | list[str]] = dataclasses.asdict(self)
+        out["without"] = sorted(self.without)
+        return out
 
 
 @dataclass(frozen=True)
@@ -546,6 +576,8 @@ class _Checker:
         names = [f.name for f in dataclasses.fields(Tuning)]
         data = self.mapping(value, "tuning", (), names)
         for key, v in data.items():
+            if key == "without":
+                continue  # a list of names, checked by Tuning
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise self.fail(f"tuning.{key}", f"must be a number, got {_describe(v)}")
         try:

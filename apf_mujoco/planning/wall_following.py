@@ -1,4 +1,4 @@
-"""Wall-following escape from local minima (paper Sections 3.2-3.3, Figs. 7-8).
+"""Wall-following escape from local minima (paper Section 3.3, Figs. 7-8).
 
 In a **known** world the robot, once stuck, follows the boundary of the
 blocking obstacle on its *shorter side*: the side with the shorter way round to
@@ -74,8 +74,11 @@ def _exit_arc_position(ring: LineString, q: Sequence[float], goal: Sequence[floa
     return float(ring.project(Point(far)))
 
 
-def choose_side(ring: LineString, q: Sequence[float], goal: Sequence[float]) -> int:
-    """+1 or -1: the direction along ``ring`` with the shorter way to the exit point.
+def choose_side(
+    ring: LineString, q: Sequence[float], goal: Sequence[float], shorter: bool = True
+) -> int:
+    """+1 or -1: the direction along ``ring`` with the shorter way to the exit
+    point (Fig. 7; ``shorter=False``: the longer way, for ablation).
 
     Ties (a symmetric obstacle dead ahead) go to +1 so the choice is deterministic.
     """
@@ -84,7 +87,8 @@ def choose_side(ring: LineString, q: Sequence[float], goal: Sequence[float]) -> 
     s_exit = _exit_arc_position(ring, q, goal)
     forward = (s_exit - s0) % L
     backward = L - forward
-    return 1 if forward <= backward + 1e-9 else -1
+    side = 1 if forward <= backward + 1e-9 else -1
+    return side if shorter else -side
 
 
 def blocking_ring(
@@ -109,14 +113,21 @@ def blocking_ring(
 
 
 def shorter_side(
-    world: WorldView, q: Sequence[float], goal: Sequence[float], offset: float, step: float
+    world: WorldView,
+    q: Sequence[float],
+    goal: Sequence[float],
+    offset: float,
+    step: float,
+    tuning: Tuning | None = None,
 ) -> int:
     """Fig. 7's side of the blocking wall at clearance ``offset`` -- the wall
-    :func:`follow_wall_known` would follow from ``q`` -- as a direction for it."""
+    :func:`follow_wall_known` would follow from ``q`` -- as a direction for it
+    (the longer side with ``shorter_side`` switched off in ``tuning.without``)."""
     rings = _rings(world.free_space(offset))
     if not rings:
         return 1
-    return choose_side(blocking_ring(rings, q, goal, reach=_ring_reach(offset, step)), q, goal)
+    ring = blocking_ring(rings, q, goal, reach=_ring_reach(offset, step))
+    return choose_side(ring, q, goal, (tuning or Tuning()).enabled("shorter_side"))
 
 
 def _ring_reach(offset: float, step: float) -> float:
@@ -182,7 +193,7 @@ def _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, a
         return WallFollowResult(np.zeros((0, 2)), False, 0, "no_free_space")
     ring = blocking_ring(rings, q, goal, reach=_ring_reach(offset, step))
     if direction == 0:
-        direction = choose_side(ring, q, goal)
+        direction = choose_side(ring, q, goal, tuning.enabled("shorter_side"))
     walk, whole = _ring_walk(world, ring, q, step, direction)
     if len(walk) < 2:
         return WallFollowResult(np.zeros((0, 2)), False, direction, "blocked")
@@ -412,12 +423,18 @@ def choose_side_sensed(
     (b) both sides are: go to the closer one (nearer to the robot);
     (c) neither: keep the moving tendency of the last five steps;
     (d) neither, and the tendency is perpendicular to the obstacle (within
-        ``tuning.perpendicular_deg`` of its normal): pick a side at random (``rng``).
+        ``tuning.perpendicular_deg`` of its normal) or zero (the robot has not
+        moved yet): pick a side at random (``rng``).
+
+    ``tendency`` is the robot's moving tendency
+    (:class:`~apf_mujoco.planning.tendency.MovingTendency`). Switching off
+    ``visible_sides`` skips (a)-(b), ``moving_tendency`` skips (c).
     """
+    tuning = tuning or Tuning()
     qv = np.asarray(q, dtype=float)
     t_plus = wall_tangent(world, qv, +1)
     heading_to_goal = np.asarray(goal, dtype=float) - qv
-    sides = visible_sides(scan, heading_to_goal)
+    sides = visible_sides(scan, heading_to_goal) if tuning.enabled("visible_sides") else None
     if sides is not None:
         vis = [s for s in sides if s.visible]
         if len(vis) == 1:
@@ -431,8 +448,9 @@ def choose_side_sensed(
             return SideChoice(1 if float(t_plus @ h) >= 0 else -1, rule)
     tend = np.asarray(tendency, dtype=float)
     norm = float(np.hypot(*tend))
-    perpendicular = math.sin(math.radians((tuning or Tuning()).perpendicular_deg))
-    if norm > 1e-9 and abs(float(t_plus @ tend)) / norm > perpendicular:
+    perpendicular = math.sin(math.radians(tuning.perpendicular_deg))
+    along = abs(float(t_plus @ tend)) / norm if norm > 1e-9 else 0.0
+    if tuning.enabled("moving_tendency") and along > perpendicular:
         return SideChoice(1 if float(t_plus @ tend) > 0 else -1, "c")
     return SideChoice(1 if rng.random() < 0.5 else -1, "d")
 

@@ -4,7 +4,7 @@ A :class:`WorldView` is all the planning core ever sees -- never a MuJoCo
 model. It holds known shapes (boxes, circles, the border) and/or sensed points,
 packed for the compiled queries of :mod:`apf_mujoco.planning.geometry`, and lazily the
 shapely polygons of the free configuration space used by wall-following
-(Section 3.2, Fig. 7) and by the reachability check.
+(Section 3.3, Fig. 7) and by the reachability check.
 
 Knowledge levels (paper Sections 4.4-4.6, SCENARIO.md):
 
