@@ -1,13 +1,20 @@
 """``apf-mujoco``: plan, drive and render the improved APF + RS from the command line.
 
 Exit codes (SCENARIO.md): 0 when every selected case succeeded, 1 when any
-failed to reach its goal, 2 for bad input or usage (one clear message on
-stderr, never a traceback).
+failed to reach its goal, 2 for bad input or usage or an output that could not
+be written (one clear message on stderr, never a traceback), 128 + the signal
+number when stopped by SIGINT (130), SIGTERM (143) or SIGHUP (129).
 
 Every check of the command line -- output formats (by extension), video size
-and frame rate, missing extras, output paths that cannot be written or that
-would replace an input or another output -- runs before any work starts
-(before MuJoCo is loaded, before anything is planned).
+and frame rate, missing extras, the planner against every selected case,
+output paths that cannot be written or that would replace an input or another
+output (case names put into ``--video`` paths made safe first) -- runs before
+any work starts (before MuJoCo is loaded, before anything is planned).
+
+Outputs are all or nothing: every file is written to a temporary file beside
+it and all are renamed into place only once the last one is complete; an
+error, a full disk or a signal removes them and leaves the old files as they
+were.
 """
 
 from __future__ import annotations
@@ -28,10 +35,15 @@ from apf_mujoco.output import (
     VIDEO_FORMATS,
     VIDEO_FPS,
     VIDEO_SIDE,
+    Interrupted,
     OutputError,
     check_distinct,
     check_writable,
     output_format,
+    remove_temps,
+    safe_name,
+    signals_raise,
+    staged,
     write_json,
 )
 from apf_mujoco.planning.mechanisms import MECHANISMS
@@ -229,30 +241,56 @@ def cmd_plan(args: argparse.Namespace) -> int:
     _check_outputs(args)
     rows = plan_results(scenario, cases, args.planner)
     print_table(rows)
-    if args.plot:
-        from apf_mujoco.bench.plotting import plot_plans
+    written = []
+    with staged():  # all outputs or none
+        if args.plot:
+            from apf_mujoco.bench.plotting import plot_plans
 
-        plot_plans(
-            scenario,
-            [(c, r["_result"]) for c, r in zip(cases, rows, strict=True)],
-            args.plot,
-            title=f"{scenario.name}: {args.planner}",
-        )
-        print(f"plot written to {args.plot}")
-    if args.json:
-        write_json(args.json, [{k: v for k, v in r.items() if k != "_result"} for r in rows])
-        print(f"results written to {args.json}")
+            plot_plans(
+                scenario,
+                [(c, r["_result"]) for c, r in zip(cases, rows, strict=True)],
+                args.plot,
+                title=f"{scenario.name}: {args.planner}",
+            )
+            written.append(f"plot written to {args.plot}")
+        if args.json:
+            records = [{k: v for k, v in r.items() if k != "_result"} for r in rows]
+            write_json(args.json, records, "--json")
+            written.append(f"results written to {args.json}")
+    print(*written, sep="\n", end="\n" if written else "")
     return EXIT_OK if all(r["success"] for r in rows) else EXIT_FAILED
 
 
 def _video_path(template: str, case_name: str, n_cases: int) -> str:
-    """``--video`` for one case: ``{case}`` is replaced; several cases get a suffix."""
+    """``--video`` for one case: ``{case}`` is replaced; several cases get a suffix.
+
+    The case name is made safe first (:func:`~apf_mujoco.output.safe_name`), so
+    it never adds a folder nor leaves the one asked for (``../x`` becomes ``___x``).
+    """
+    name = safe_name(case_name)
     if "{case}" in template:
-        return template.replace("{case}", case_name)
+        return template.replace("{case}", name)
     if n_cases == 1:
         return template
     p = Path(template)
-    return str(p.with_name(f"{p.stem}_{case_name}{p.suffix}"))
+    return str(p.with_name(f"{p.stem}_{name}{p.suffix}"))
+
+
+def _video_paths(template: str, cases) -> dict[str, str]:
+    """``--video`` per case name; :class:`UsageError` when two cases would share a file."""
+    videos: dict[str, str] = {}
+    by_path: dict[str, str] = {}
+    for c in cases:
+        path = _video_path(template, c.name, len(cases))
+        if path in by_path:
+            raise UsageError(
+                f"--video {template!r}: cases {by_path[path]!r} and {c.name!r} would both be "
+                f"recorded to {path!r} (case names are made file-safe); put '{{case}}' in the "
+                "path or rename a case"
+            )
+        by_path[path] = c.name
+        videos[c.name] = path
+    return videos
 
 
 def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str]) -> list:
@@ -295,33 +333,33 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = _switch_off(load_scenario(args.scenario), args.without)
     cases = scenario.select_cases(args.case)
     _check_planner(scenario, cases, args.planner)
-    videos = {}
-    if args.video:
-        videos = {c.name: _video_path(args.video, c.name, len(cases)) for c in cases}
+    videos = _video_paths(args.video, cases) if args.video else {}
     _check_outputs(args, list(videos.values()))
 
-    results = drive_cases(scenario, cases, args, videos)
-    rows = [{**res.to_json_dict(), "tuning": scenario.tuning.as_dict()} for _, res in results]
-    print_table(rows, RUN_COLUMNS, noun="target")
-    for v in videos.values():
-        print(f"video written to {v}")
-    if args.plot:
-        from apf_mujoco.bench.plotting import plot_episode
+    written = []
+    with staged():  # every video, the plot and the JSON, or none of them
+        results = drive_cases(scenario, cases, args, videos)
+        rows = [{**res.to_json_dict(), "tuning": scenario.tuning.as_dict()} for _, res in results]
+        print_table(rows, RUN_COLUMNS, noun="target")
+        written += [f"video written to {v}" for v in videos.values()]
+        if args.plot:
+            from apf_mujoco.bench.plotting import plot_episode
 
-        case, res = results[0]
-        plot_episode(
-            scenario,
-            case,
-            np.asarray(res.path),
-            np.asarray(res.planned_path),
-            np.asarray(res.apf_path),
-            args.plot,
-            title=f"{scenario.name}/{case.name}: {args.planner}",
-        )
-        print(f"plot written to {args.plot}")
-    if args.json:
-        write_json(args.json, rows)
-        print(f"results written to {args.json}")
+            case, res = results[0]
+            plot_episode(
+                scenario,
+                case,
+                np.asarray(res.path),
+                np.asarray(res.planned_path),
+                np.asarray(res.apf_path),
+                args.plot,
+                title=f"{scenario.name}/{case.name}: {args.planner}",
+            )
+            written.append(f"plot written to {args.plot}")
+        if args.json:
+            write_json(args.json, rows, "--json")
+            written.append(f"results written to {args.json}")
+    print(*written, sep="\n", end="\n" if written else "")
     return EXIT_OK if all(r["success"] for r in rows) else EXIT_FAILED
 
 
@@ -391,7 +429,9 @@ WITHOUT_HELP = (
 )
 EPILOG = (
     "Exit status: 0 when every case reached its goal, 1 when any did not, "
-    "2 for bad input or usage (one message on stderr)."
+    "2 for bad input or usage or an output that could not be written (one message "
+    "on stderr), 128 + the signal number when stopped by a signal (130 for Ctrl-C, "
+    "143 for SIGTERM); outputs are written all or none."
 )
 
 
@@ -568,6 +608,19 @@ def _one_line(e: BaseException) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        with signals_raise():
+            return _main(argv)
+    except Interrupted as e:
+        print(f"error: interrupted by {e.name}; no output written", file=sys.stderr)
+        return e.status
+    except KeyboardInterrupt:
+        remove_temps()
+        print("error: interrupted; no output written", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:
         import importlib
@@ -594,9 +647,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     ) as e:
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
 
 
 if __name__ == "__main__":

@@ -9,11 +9,20 @@ bad output path, format or size fails at once with one message:
 * :func:`check_frame_size` and :func:`check_fps` -- video settings within
   :data:`VIDEO_SIDE` and :data:`VIDEO_FPS`;
 * :func:`check_writable` -- a file can be created there;
-* :func:`check_distinct` -- no output is an input, nor another output.
+* :func:`check_distinct` -- no output is an input, nor another output;
+* :func:`safe_name` -- a case name made safe to put into a file name.
 
 Symbolic links: an output path that is a symlink is written *through* (its
 target is replaced and the link kept), and two paths count as the same file
-when they resolve to the same file.
+when they resolve to the same file. A FIFO, a device or a directory is never
+an output (:class:`OutputError`).
+
+Failures while writing (a full disk, say) are a :class:`WriteError` naming the
+output and the reason; the temporary file is removed and the old file kept.
+:func:`staged` defers every commit to its end, so a command writing several
+files writes all of them or none. :func:`signals_raise` turns SIGTERM, SIGHUP
+and SIGINT into :class:`Interrupted` (exit status ``128 + signal``), and every
+temporary file or folder still pending is removed (:func:`remove_temps`).
 """
 
 from __future__ import annotations
@@ -22,7 +31,12 @@ import contextlib
 import json
 import math
 import os
+import re
+import shutil
+import signal
+import stat
 import tempfile
+import threading
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
@@ -33,13 +47,20 @@ __all__ = [
     "VIDEO_FPS",
     "VIDEO_SIDE",
     "AtomicFile",
+    "Interrupted",
     "OutputError",
+    "WriteError",
     "atomic_path",
     "check_distinct",
     "check_fps",
     "check_frame_size",
     "check_writable",
     "output_format",
+    "register_temp",
+    "remove_temps",
+    "safe_name",
+    "signals_raise",
+    "staged",
     "write_json",
 ]
 
@@ -65,6 +86,121 @@ VIDEO_FPS: tuple[int, int] = (1, 240)
 
 class OutputError(ValueError):
     """An output path or setting that cannot be written; the message says which and why."""
+
+
+class WriteError(OutputError):
+    """Writing an output failed (e.g. the disk is full); ``path`` and ``reason`` say which, why."""
+
+    def __init__(self, what: str, path: str | os.PathLike, reason: str) -> None:
+        self.what, self.path, self.reason = what, str(path), reason
+        super().__init__(f"{what} path {self.path!r}: cannot write: {reason}")
+
+
+def _reason(err: OSError) -> str:
+    return err.strerror or str(err) or type(err).__name__
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT, SIGTERM or SIGHUP arrived (see :func:`signals_raise`); exit with :attr:`status`."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        try:
+            self.name = signal.Signals(signum).name
+        except ValueError:
+            self.name = f"signal {signum}"
+        super().__init__(self.name)
+
+    @property
+    def status(self) -> int:
+        """The shell's convention: 128 + the signal number (130 for SIGINT, 143 for SIGTERM)."""
+        return 128 + self.signum
+
+
+# ---------------------------------------------------------------- temporary files
+
+#: Temporary files and folders not yet committed or removed (path -> is a folder).
+_PENDING: dict[Path, bool] = {}
+_PENDING_LOCK = threading.Lock()
+
+
+def register_temp(path: str | os.PathLike, *, folder: bool = False) -> None:
+    """Remember a temporary file (or folder) so that :func:`remove_temps` can remove it."""
+    with _PENDING_LOCK:
+        _PENDING[Path(path)] = folder
+
+
+def forget_temp(path: str | os.PathLike) -> None:
+    """``path`` was committed or removed: no longer pending."""
+    with _PENDING_LOCK:
+        _PENDING.pop(Path(path), None)
+
+
+def remove_temps() -> None:
+    """Remove every temporary file and folder still pending (after an interruption)."""
+    with _PENDING_LOCK:
+        pending = list(_PENDING.items())
+        _PENDING.clear()
+    for path, folder in reversed(pending):
+        if folder:
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                path.unlink()
+
+
+#: The signals :func:`signals_raise` turns into :class:`Interrupted` (those this OS has).
+SIGNALS: tuple[int, ...] = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+
+@contextlib.contextmanager
+def signals_raise(signums: tuple[int, ...] = SIGNALS) -> Iterator[None]:
+    """Within the block, the first of ``signums`` raises :class:`Interrupted`.
+
+    Every ``with`` and ``finally`` then cleans up as for any error (temporary
+    files removed, worker processes and ffmpeg ended); later signals are ignored
+    so that this cleanup is never cut short. Leaving the block by
+    :class:`Interrupted` also removes whatever temporary file is still pending.
+    A signal ignored when the block starts (``nohup``) stays ignored. Outside
+    the main thread this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous: dict[int, object] = {}
+
+    def handler(signum: int, frame: object) -> None:
+        for s in previous:
+            signal.signal(s, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    for s in signums:
+        current = signal.getsignal(s)
+        if current is signal.SIG_IGN:
+            continue
+        previous[s] = current
+        signal.signal(s, handler)
+    try:
+        yield
+    except Interrupted:
+        remove_temps()
+        raise
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h if h is not None else signal.SIG_DFL)
+
+
+_SAFE = re.compile(r"[^A-Za-z0-9._-]")
+
+
+def safe_name(name: str) -> str:
+    """``name`` as one safe file-name part: every character outside ``[A-Za-z0-9._-]``
+    and every leading dot become ``_`` (so ``../x`` is ``___x``; never empty)."""
+    text = _SAFE.sub("_", str(name))
+    stripped = text.lstrip(".")
+    return "_" * (len(text) - len(stripped)) + stripped or "_"
 
 
 def _names(formats: Mapping[str, str]) -> str:
@@ -108,10 +244,13 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
     """
     p = Path(path)
     target = _resolved(p)
+    if target.is_symlink():  # realpath stopped at a loop
+        raise OutputError(f"{what} path {str(p)!r} is a loop of symbolic links")
     if target.is_dir():
         raise OutputError(f"{what} path {str(p)!r} is a directory; give a file name")
     if target.exists() and not target.is_file():
-        raise OutputError(f"{what} path {str(p)!r} is not a regular file")
+        kind = _kind(target)
+        raise OutputError(f"{what} path {str(p)!r} is {kind}, not a regular file; give a file name")
     probe = target.parent
     while not probe.exists():
         probe = probe.parent
@@ -127,6 +266,17 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
     except OSError as e:
         raise OutputError(f"{what} path {str(p)!r} is not writable: {e.strerror}") from None
     return p
+
+
+def _kind(path: Path) -> str:
+    mode = path.stat().st_mode
+    if stat.S_ISFIFO(mode):
+        return "a FIFO (named pipe)"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    return "a special file"
 
 
 def _same_file(a: Path, b: Path) -> bool:
@@ -168,50 +318,129 @@ def check_distinct(
         seen_out.append((what, p, r))
 
 
+#: The commits deferred by the innermost :func:`staged` block (None: commit at once).
+_STAGE: list[AtomicFile] | None = None
+
+
 class AtomicFile:
     """A temporary file beside ``path``: :meth:`commit` renames it onto ``path``,
     :meth:`discard` deletes it. Checked for writability when made.
 
     A ``path`` that is a symbolic link is written through: the temporary file
-    lies beside the link's target, which it replaces; the link stays.
+    lies beside the link's target, which it replaces; the link stays. Folders
+    made for it are removed again by :meth:`discard` (when empty). Inside a
+    :func:`staged` block, :meth:`commit` only marks the file done; the block's
+    end renames it.
     """
 
     def __init__(self, path: str | os.PathLike, what: str = "output") -> None:
         p = check_writable(path, what)
         target = _resolved(p)
+        made = [d for d in (target.parent, *target.parent.parents) if not d.exists()]
         try:
             target.parent.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(
                 prefix=f".{target.name}.", suffix=target.suffix or ".tmp", dir=target.parent
             )
         except OSError as e:
-            raise OutputError(f"{what} path {str(p)!r} is not writable: {e.strerror}") from None
+            _rmdirs(made)
+            raise WriteError(what, p, _reason(e)) from None
+        register_temp(tmp)
         os.close(fd)
         self.path = p
+        self.what = what
         self.target = target
         self.tmp = Path(tmp)
+        self._made = made
+        self.done = False
 
     def commit(self) -> Path:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are for sharing
-        os.replace(self.tmp, self.target)
+        """Rename the finished file onto ``path`` (at the end of a :func:`staged` block)."""
+        if _STAGE is not None:
+            if not self.done:
+                self.done = True
+                _STAGE.append(self)
+            return self.path
+        return self._rename()
+
+    def _rename(self) -> Path:
+        try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are for sharing
+            fd = os.open(self.tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)  # a full disk may only show here
+            finally:
+                os.close(fd)
+            os.replace(self.tmp, self.target)
+        except OSError as e:
+            self.discard()
+            raise WriteError(self.what, self.path, _reason(e)) from None
+        forget_temp(self.tmp)
+        self.done = True
         return self.path
 
     def discard(self) -> None:
         self.tmp.unlink(missing_ok=True)
+        forget_temp(self.tmp)
+        _rmdirs(self._made)
+        self._made = []
+
+
+def _rmdirs(folders: list[Path]) -> None:
+    """Remove the folders made for an output (deepest first), those still empty."""
+    for d in folders:
+        try:
+            d.rmdir()
+        except OSError:
+            return
+
+
+@contextlib.contextmanager
+def staged() -> Iterator[list[AtomicFile]]:
+    """Defer the renames of every :class:`AtomicFile` committed in the block to its end.
+
+    A command that writes several outputs thus writes all of them or none: an
+    error (or an :class:`Interrupted`) in the block discards every file written
+    so far, the old files are kept.
+    """
+    global _STAGE
+    outer, _STAGE = _STAGE, []
+    files = _STAGE
+    try:
+        yield files
+    except BaseException:
+        _STAGE = outer
+        for f in reversed(files):
+            f.discard()
+        raise
+    _STAGE = outer
+    for i, f in enumerate(files):
+        try:
+            f._rename()
+        except BaseException:
+            for g in reversed(files[i + 1 :]):
+                g.discard()
+            raise
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, what: str = "output") -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` on success."""
+    """Yield a temporary path beside ``path``; rename it onto ``path`` on success.
+
+    An :class:`OSError` while writing (a full disk) becomes a :class:`WriteError`.
+    """
     f = AtomicFile(path, what)
     try:
         yield f.tmp
-        f.commit()
+    except OSError as e:
+        f.discard()
+        raise WriteError(what, path, _reason(e)) from None
     except BaseException:
         f.discard()
         raise
+    f.commit()
 
 
 def _clean(obj):

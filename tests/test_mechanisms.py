@@ -294,3 +294,35 @@ def test_traps_end_to_end(case, planner, wall_follows, max_ratio):
     assert res.wall_follows == wall_follows
     assert _ratio(world, res, start, goal) <= max_ratio
     assert res.min_clearance(world) > 0.0
+
+
+#: paper_like case -> (wall-follows, improved-apf ratio, improved-apf-rs ratio), measured.
+PAPER_LIKE = {
+    "c1": (1, 1.149, 1.091),
+    "c2": (1, 1.463, 1.065),
+    "c3": (1, 1.858, 1.721),
+    "c4": (0, 1.108, 1.008),
+    "c5": (0, 1.039, 1.011),
+    "c6": (0, 1.133, 1.012),
+    "c7": (0, 1.635, 1.171),
+    "c8": (1, 1.160, 1.086),
+    "c9": (1, 1.101, 1.018),
+    "c10": (1, 1.293, 1.104),
+}
+
+
+@pytest.mark.parametrize("case", sorted(PAPER_LIKE, key=lambda c: int(c[1:])))
+def test_paper_like_end_to_end(case):
+    """The ten packaged paper-like cases: the wall-follows each needs, and the
+    length over the shortest path within 2 % of what was measured (RS never
+    longer than the APF path it shortens)."""
+    scn = load_scenario("paper_like")
+    c = scn.case(case)
+    world = WorldView.for_case(scn, c)
+    follows, apf_ratio, rs_ratio = PAPER_LIKE[case]
+    for planner, bound in (("improved-apf", apf_ratio), ("improved-apf-rs", rs_ratio)):
+        res = plan(world, c.start, c.goal, scn.params, planner, scn.tuning)
+        assert res.success, res.reason
+        assert res.wall_follows == follows
+        assert _ratio(world, res, c.start, c.goal) <= 1.02 * bound
+        assert res.min_clearance(world) > 0.0

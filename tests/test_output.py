@@ -114,4 +114,5 @@ def test_atomic_path_leaves_nothing_on_error(tmp_path):
         tmp.write_text("half")
         raise RuntimeError("boom")
     assert not target.exists()
-    assert not list(target.parent.iterdir())
+    assert not target.parent.exists()  # the folder made for it is gone too
+    assert not list(tmp_path.iterdir())

@@ -18,10 +18,12 @@ from apf_mujoco.bench.random_worlds import random_scenario
 from apf_mujoco.sim.episode import EpisodeResult, run_episode
 
 SEEDS = range(40)
-#: Measured 38/40 reached the goal (seeds 22 and 29 end with "timeout": on 22
-#: the robot stops at a back-and-forth cusp of the plan near an obstacle, on 29
-#: the 130 m plan is longer than the 120 s time limit allows). Require >= 37/40.
-MIN_SUCCESSES = 37
+#: Measured 39/40 reached the goal (improved-apf-rs; improved-apf too): seed 29
+#: ends with "timeout", its 129.6 m plan is longer than the 120 s limit allows at
+#: 1 m/s. Seed 22 used to time out as well -- the tracker stalled at a cusp of the
+#: plan 6 mm from an obstacle -- until the tracker's progress was made to pass
+#: cusps and one-shot plans were driven without their loops and cusps (38/40 before).
+MIN_SUCCESSES = 39
 GOAL_TOL = 0.1  # run_episode's default
 
 

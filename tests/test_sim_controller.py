@@ -11,7 +11,13 @@ import numpy as np
 import pytest
 
 from apf_mujoco.planning.scenario import scenario_from_dict
-from apf_mujoco.sim.controller import PathTracker, polyline_distance
+from apf_mujoco.sim.controller import (
+    PathTracker,
+    approach_speed_limit,
+    limit_approach,
+    polyline_distance,
+    simplify_path,
+)
 from apf_mujoco.sim.scene import build_scene
 
 L_PATH = np.array([[1.0, 1.0], [8.0, 1.0], [8.0, 8.0]])
@@ -113,6 +119,110 @@ def test_progress_does_not_jump_to_a_nearby_later_part_of_the_path():
     ps, _ = _kinematic_run(tracker, hairpin[0])
     assert tracker.done and np.linalg.norm(ps[-1] - hairpin[-1]) < 0.01
     assert polyline_distance(ps, hairpin).max() < 0.05
+
+
+def test_back_and_forth_points_do_not_stall_the_tracker():
+    # an APF sequence that oscillates: 3.9, 4.0, 4.1, 4.0, 4.1, ... then turns away
+    # (traps "collinear"); the progress used to stay pinned at the first cusp
+    xs = [3.0, 3.5, 3.9, 4.0] + [4.1, 4.0] * 5 + [4.3]
+    pts = [[x, 1.0] for x in xs] + [[4.3, 0.9], [4.3, 0.0], [6.0, 0.0]]
+    tracker = PathTracker(pts, 1.0, control_dt=CONTROL_DT)
+    ps, _ = _kinematic_run(tracker, pts[0])
+    assert tracker.done and np.linalg.norm(ps[-1] - pts[-1]) < 0.01
+    assert polyline_distance(ps, np.array(pts)).max() < 0.02
+    assert len(ps) * CONTROL_DT < 12.0
+
+
+def test_progress_is_monotone_through_a_cusp():
+    tracker = PathTracker([[0.0, 0.0], [1.0, 0.0], [0.2, 0.0], [0.2, 1.0]], 1.0)
+    ps, _ = _kinematic_run(tracker, (0.0, 0.0))
+    assert tracker.done and np.linalg.norm(ps[-1] - [0.2, 1.0]) < 0.01
+
+
+def test_approach_speed_limit_stops_at_the_gap():
+    gap, a, delay = 0.001, 1.4, 0.085
+    c = np.array([0.0, 0.001, 0.01, 0.1, 1.0])
+    u = approach_speed_limit(c, gap, a, delay)
+    assert u[0] == 0.0 and u[1] == 0.0
+    assert np.all(np.diff(u[1:]) > 0.0)
+    # u * delay + u^2 / (2 a) is exactly the room left
+    np.testing.assert_allclose(u * delay + u**2 / (2 * a), np.maximum(c - gap, 0.0), atol=1e-12)
+
+
+def test_limit_approach_is_the_nearest_admissible_velocity():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        k = int(rng.integers(1, 4))
+        ang = rng.uniform(0, 2 * np.pi, k)
+        normals = np.c_[np.cos(ang), np.sin(ang)]
+        limits = rng.uniform(0.0, 0.5, k) * (rng.random(k) < 0.7)
+        v = rng.uniform(-1.5, 1.5, 2)
+        x = limit_approach(v, normals, limits)
+        assert np.all(-normals @ x <= limits + 1e-9)  # admissible
+        assert np.linalg.norm(x) <= np.linalg.norm(v) + 1e-12  # never faster
+        # no admissible velocity on a fine grid (and 0) is nearer
+        g = np.stack(np.meshgrid(*[np.linspace(-2.2, 2.2, 177)] * 2), -1).reshape(-1, 2)
+        g = np.vstack([g, [0.0, 0.0]])
+        ok = np.all(-(g @ normals.T) <= limits + 1e-12, axis=1)
+        assert np.linalg.norm(x - v) <= np.linalg.norm(g[ok] - v, axis=1).min() + 1e-9
+    v = np.array([0.3, -0.2])
+    assert np.array_equal(limit_approach(v, np.array([[0.0, 1.0]]), np.array([0.5])), v)
+
+
+def test_clearance_filter_keeps_the_gap_in_front_of_a_wall():
+    # kinematic robot driving at a wall 1 m ahead (its gap decreases with x)
+    tracker = PathTracker([[0.0, 0.0], [3.0, 0.0]], 1.0, control_dt=CONTROL_DT)
+    p, least = np.zeros(2), np.inf
+    for _ in range(200):
+        gap = 1.0 - p[0]
+        c = tracker.command(p, clearances=(np.array([gap]), np.array([[-1.0, 0.0]])))
+        p = p + c * CONTROL_DT
+        least = min(least, 1.0 - p[0])
+    assert tracker.safety_gap - 1e-9 <= least < tracker.safety_gap + 1e-3
+    # sliding along the wall stays free
+    tracker.reset([[p[0], 0.0], [p[0], 2.0]])
+    for _ in range(60):
+        c = tracker.command(p, clearances=(np.array([1.0 - p[0]]), np.array([[-1.0, 0.0]])))
+        p = p + c * CONTROL_DT
+    assert p[1] > 1.9 and 1.0 - p[0] >= tracker.safety_gap - 1e-9
+
+
+def _clearance_of(boxes):
+    """segment clearance against axis-aligned boxes (x0, y0, x1, y1), robot radius 0."""
+    from apf_mujoco.planning.scenario import Box
+    from apf_mujoco.planning.world import WorldView
+
+    shapes = [Box(((x0 + x1) / 2, (y0 + y1) / 2), (x1 - x0, y1 - y0)) for x0, y0, x1, y1 in boxes]
+    return WorldView.from_shapes((20.0, 20.0), 0.2, shapes)
+
+
+def test_simplify_path_erases_loops_and_cusps():
+    world = _clearance_of([(6.0, 6.0, 7.0, 7.0)])
+    xs = [1.0, 2.0, 3.9, 4.0] + [4.1, 4.0] * 5 + [4.3]
+    pts = np.array([[x, 2.0] for x in xs] + [[4.3, 3.0], [5.0, 3.2], [4.6, 3.3], [5.5, 4.0]])
+    out = simplify_path(pts, world.segment_clearance, 0.05)
+    assert np.array_equal(out[0], pts[0]) and np.array_equal(out[-1], pts[-1])
+    steps = np.diff(out, axis=0)
+    cos = np.einsum("ij,ij->i", steps[:-1], steps[1:]) / (
+        np.linalg.norm(steps[:-1], axis=1) * np.linalg.norm(steps[1:], axis=1)
+    )
+    assert cos.min() > -0.5  # no reversal is left
+    assert len(out) < len(pts) - 10
+    assert world.path_clearances(out).min() >= world.path_clearances(pts).min()
+
+
+def test_simplify_path_keeps_a_cusp_whose_shortcut_crosses_an_obstacle():
+    # over the top of a thin wall and down the other side: the turn at the top is a
+    # cusp (> 120 degrees), but the shortcut between its neighbours crosses the wall
+    world = _clearance_of([(4.9, 0.0, 5.1, 6.0)])
+    over = np.array([[3.0, 3.0], [5.0, 7.5], [7.0, 3.0]])
+    assert world.path_clearances(over).min() > 0.0
+    assert world.segment_clearance(over[0], over[2]) < 0.0
+    np.testing.assert_allclose(simplify_path(over, world.segment_clearance, 0.05), over)
+    # a loop round an obstacle that comes back next to where it was is a detour: cut
+    loop = [[3.0, 3.5], [7.0, 3.5], [7.0, 6.5], [3.0, 6.5], [3.0, 3.55], [1.0, 3.55]]
+    out = simplify_path(loop, _clearance_of([(4.0, 4.0, 6.0, 6.0)]).segment_clearance, 0.1)
+    np.testing.assert_allclose(out, [[3.0, 3.5], [3.0, 3.55], [1.0, 3.55]])
 
 
 # -------------------------------------------------------------- closed loop in MuJoCo

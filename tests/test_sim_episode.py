@@ -78,7 +78,8 @@ def test_unreachable_case_fails_without_driving():
 def test_driving_into_an_obstacle_is_a_collision():
     scn = _world(start=(5.0, 2.0), goal=(5.0, 5.5))
     plan = _fake_plan([[5.0, 2.0], [5.0, 5.5]])  # straight through the box
-    res = run_episode(scn, scn.cases[0], plan=plan)
+    # the tracker alone: without its clearance filter it drives where the path says
+    res = run_episode(scn, scn.cases[0], plan=plan, clearance_filter=False)
     assert res.collided and not res.success
     assert res.reason == "collision"
     assert res.contacts == [("robot/disc", "obstacle_0")]
@@ -86,6 +87,18 @@ def test_driving_into_an_obstacle_is_a_collision():
     y = res.path[-1][1]
     assert 3.5 - 0.2 - 0.01 < y < 3.5 - 0.2 + 0.01
     assert res.min_clearance <= 0.0
+
+
+def test_clearance_filter_stops_short_of_an_obstacle_the_path_runs_into():
+    # the same path through the box, with the clearance filter (the default): the robot
+    # brakes to a stop SAFETY_GAP short of the box and waits there until the time is up
+    from apf_mujoco.sim.controller import SAFETY_GAP
+
+    scn = _world(start=(5.0, 2.0), goal=(5.0, 5.5), time_limit=6.0)
+    res = run_episode(scn, scn.cases[0], plan=_fake_plan([[5.0, 2.0], [5.0, 5.5]]))
+    assert not res.collided and res.contacts == [] and res.reason == "timeout"
+    assert SAFETY_GAP - 1e-4 < res.min_clearance <= SAFETY_GAP + 1e-3, res.min_clearance
+    assert res.path[-1][1] == pytest.approx(3.5 - 0.2 - SAFETY_GAP, abs=1e-3)
 
 
 def test_timeout():

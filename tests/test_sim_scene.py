@@ -204,6 +204,30 @@ def test_min_clearance_is_exact():
     assert scene.obstacle_clearances()[4] == pytest.approx(dist, abs=1e-6)
 
 
+def test_obstacle_gap_normals_are_the_gradient_of_the_gaps():
+    # the tracker's clearance filter steers by these normals
+    scn = _custom()
+    scene = build_scene(scn, scn.cases[0])
+    rng = np.random.default_rng(11)
+    dx, dy = np.array([1e-6, 0.0]), np.array([0.0, 1e-6])
+    for p in rng.uniform([-0.5, -0.5], [10.5, 8.5], size=(80, 2)):
+        gaps, normals = scene.obstacle_gaps(p)
+        np.testing.assert_allclose(gaps, scene.obstacle_clearances(p))
+        np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0)
+        fd = np.stack(
+            [
+                (scene.obstacle_gaps(p + dx)[0] - gaps) / 1e-6,
+                (scene.obstacle_gaps(p + dy)[0] - gaps) / 1e-6,
+            ],
+            axis=1,
+        )
+        np.testing.assert_allclose(fd, normals, atol=1e-4)
+    scene.place_robot((1.0, 1.0))
+    np.testing.assert_allclose(scene.obstacle_gaps()[0], scene.obstacle_clearances())
+    # omni_base.xml: 5 kg on velocity drives with kv = 500 -> 10 ms
+    assert scene.drive_time_constant == pytest.approx(0.01)
+
+
 def test_contacts_with_obstacles_walls_and_moving_obstacles():
     scn = _custom()
     scene = build_scene(scn, scn.cases[0])

@@ -110,7 +110,8 @@ def _save(fig: Figure, path: str | os.PathLike[str]) -> Path:
     """Write ``fig`` to ``path`` in the format of its extension, atomically.
 
     Creates parent directories; :class:`~apf_mujoco.output.OutputError` for an
-    extension not in :data:`~apf_mujoco.output.PLOT_FORMATS`.
+    extension not in :data:`~apf_mujoco.output.PLOT_FORMATS`, and its
+    :class:`~apf_mujoco.output.WriteError` when writing fails (a full disk).
     """
     import matplotlib
 
@@ -560,6 +561,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 optimum[c.name] = best.path
     try:
         out = plot_plans(scn, results, args.out, optimum=optimum, per_case=args.per_case)
+    except OutputError as err:  # a WriteError: the disk is full, say
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     except OSError as err:
         print(f"error: cannot write {args.out}: {err.strerror or err}", file=sys.stderr)
         return 2

@@ -52,7 +52,8 @@ fewer). ``workers=1`` gives the quietest times.
 
 The output folder is replaced whole, never mixed: the results are written into
 a temporary folder beside it, which is renamed into place once complete; an
-interrupted or failed run leaves the old folder as it was.
+interrupted (SIGINT, SIGTERM, SIGHUP) or failed run (a full disk, say) removes
+that folder, ends the worker processes and leaves the old folder as it was.
 
 Run ``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]
 [--scenarios DIR]``. ``--fast`` is a smoke run (cases c1-c3, one moving target,
@@ -101,7 +102,17 @@ from apf_mujoco.bench.paper import (
 )
 from apf_mujoco.bench.report import summary_table
 from apf_mujoco.extras import MissingExtraError, require
-from apf_mujoco.output import OutputError, check_writable, write_json
+from apf_mujoco.output import (
+    Interrupted,
+    OutputError,
+    WriteError,
+    check_writable,
+    forget_temp,
+    register_temp,
+    remove_temps,
+    signals_raise,
+    write_json,
+)
 from apf_mujoco.planning.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = [
@@ -453,7 +464,8 @@ def _run_jobs(jobs: Sequence[Job], workers: int, progress: bool) -> dict[Any, An
         ctx = multiprocessing.get_context("spawn")  # no forking of a threaded parent
         ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
         try:
-            futures = {ex.submit(fn, *args): key for key, fn, args in jobs}
+            with _no_sigint_in_workers():
+                futures = {ex.submit(fn, *args): key for key, fn, args in jobs}
             for fut in as_completed(futures):
                 out[futures[fut]] = fut.result()
                 bar.set_postfix_str(str(futures[fut]), refresh=False)
@@ -465,6 +477,22 @@ def _run_jobs(jobs: Sequence[Job], workers: int, progress: bool) -> dict[Any, An
         return out
     finally:
         bar.close()
+
+
+@contextlib.contextmanager
+def _no_sigint_in_workers() -> Iterator[None]:
+    """Block SIGINT while the pool starts its workers: they inherit the blocked signal
+    and so a Ctrl-C (sent to the whole process group) never reaches one still
+    starting up, before :func:`_worker_init` ignores it. The parent gets its
+    SIGINT as soon as the block ends."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
@@ -713,23 +741,43 @@ def _check_out_dir(out_dir: str | os.PathLike[str]) -> Path:
 
 
 @contextlib.contextmanager
-def _replacing(out: Path) -> Iterator[Path]:
+def _replacing(out: Path, name: str | os.PathLike[str] | None = None) -> Iterator[Path]:
     """Yield a new empty folder beside ``out``; when the block completes it replaces
-    ``out`` whole, when it raises it is removed (``out`` is left as it was)."""
+    ``out`` whole, when it raises it is removed (``out`` is left as it was).
+
+    A write that fails in the block (a full disk) is an :class:`OutputError`
+    naming the folder (``name``, default ``out``) and the reason.
+    """
+    shown = str(out if name is None else name)
+    made = [d for d in (out.parent, *out.parent.parents) if not d.exists()]
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
     except OSError as err:
-        raise OutputError(f"output folder {str(out)!r}: {err.strerror or err}") from None
+        raise OutputError(f"output folder {shown!r}: {err.strerror or err}") from None
+    register_temp(tmp, folder=True)  # removed on a signal, whatever runs then
     try:
-        yield tmp
+        try:
+            yield tmp
+        except WriteError as err:
+            raise OutputError(f"output folder {shown!r}: cannot write: {err.reason}") from None
+        except OSError as err:
+            reason = err.strerror or str(err)
+            raise OutputError(f"output folder {shown!r}: cannot write: {reason}") from None
         umask = os.umask(0)
         os.umask(umask)
         tmp.chmod(0o777 & ~umask)  # mkdtemp makes 0700; results are for sharing
         _swap_in(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        for d in made:  # the folders made for it, if still empty
+            try:
+                d.rmdir()
+            except OSError:
+                break
         raise
+    finally:
+        forget_temp(tmp)
 
 
 def _swap_in(new: Path, out: Path) -> None:
@@ -828,7 +876,7 @@ def reproduce(
     }
     plans = {n: res[("static", n)]["plans"]["improved-apf-rs"] for n in static_names}
     optimum = {n: res["optimum"][n]["path"] for n in static_names}
-    with _replacing(out) as tmp:
+    with _replacing(out, out_dir) as tmp:
         data["figures"] = report.figures(tmp, scn, data, plans, optimum)
         data["meta"]["wall_time_s"] = time.perf_counter() - t0
         (tmp / "results.md").write_text(report.markdown(data), encoding="utf-8")
@@ -874,8 +922,9 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     """``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]``.
 
-    0 when done, 2 for bad arguments, an unwritable ``--out`` or a bad scenario
-    file, 130 when interrupted (the old ``--out`` left as it was).
+    0 when done, 2 for bad arguments, an unwritable ``--out`` (also a full disk)
+    or a bad scenario file, 128 + the signal number when stopped by SIGINT (130),
+    SIGTERM (143) or SIGHUP (129); the old ``--out`` is then left as it was.
     """
     args = parse_args(build_parser(prog), argv)
     if isinstance(args, int):
@@ -888,20 +937,23 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     try:
-        data = reproduce(
-            args.out,
-            fast=args.fast,
-            workers=args.workers,
-            seed=args.seed,
-            progress=not args.no_progress,
-            scenario_dir=args.scenarios,
-        )
+        with signals_raise():
+            data = reproduce(
+                args.out,
+                fast=args.fast,
+                workers=args.workers,
+                seed=args.seed,
+                progress=not args.no_progress,
+                scenario_dir=args.scenarios,
+            )
     except (OutputError, ScenarioError, MissingExtraError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"interrupted: {args.out} is left as it was", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM/SIGHUP (Interrupted)
+        remove_temps()
+        how = f" by {err.name}" if isinstance(err, Interrupted) else ""
+        print(f"interrupted{how}: {args.out} is left as it was", file=sys.stderr)
+        return err.status if isinstance(err, Interrupted) else 130
     print(summary_table(data))
     files = ["results.md", "results.json", *data["figures"]]
     print(

@@ -19,6 +19,7 @@ costs a handful of Python calls.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +27,7 @@ from numba import njit
 
 from apf_mujoco.planning.escape import EscapeState, follow_escape
 from apf_mujoco.planning.forces import net_force
-from apf_mujoco.planning.geometry import obstacle_features, segment_clearance
+from apf_mujoco.planning.geometry import BOUNDARY_TOL, obstacle_features, segment_clearance
 from apf_mujoco.planning.local_minimum import (
     STUCK,
     StepStatus,
@@ -57,6 +58,11 @@ _NO_PROGRESS = int(StepStatus.NO_PROGRESS)
 _BLOCKED = int(StepStatus.BLOCKED)
 _MAX_STEPS = int(StepStatus.MAX_STEPS)
 
+_ON_BOUNDARY = BOUNDARY_TOL
+
+#: Most APF points stepped into one buffer (see :func:`apf_point_sequence`).
+CHUNK_STEPS = 50_000
+
 
 @njit(cache=True)
 def goal_clearances(gx, gy, w):
@@ -71,7 +77,7 @@ def _finish_at_goal(qx, qy, gx, gy, w, step, n, out):
     """The goal within one step and in the clear: ``(n, status)`` with the goal
     appended, or ``(-1, -1)`` when the goal is not reachable from here yet."""
     dist_g = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
-    if dist_g > step or segment_clearance(qx, qy, gx, gy, w) < 0.0:
+    if dist_g > step or segment_clearance(qx, qy, gx, gy, w) < -_ON_BOUNDARY:
         return -1, -1
     if n >= out.shape[0]:
         return n, _MAX_STEPS
@@ -87,11 +93,21 @@ def _finish_at_goal(qx, qy, gx, gy, w, step, n, out):
 @njit(cache=True)
 def _would_collide(qx, qy, nx, ny, feats, w, step):
     """Whether the step ``q -> n`` enters or crosses a C-space obstacle (checked
-    exactly only when an obstacle is within one step)."""
+    exactly only when an obstacle is within one step).
+
+    From the C-space boundary itself -- a start exactly ``robot.radius`` from a
+    wall, which SCENARIO.md allows -- a step that leaves the boundary without
+    dipping below it is no collision."""
     here = feats[0, 0]
     for i in range(1, feats.shape[0]):
         here = min(here, feats[i, 0])
-    return here <= step * 1.000001 and segment_clearance(qx, qy, nx, ny, w) <= 0.0
+    if here > step * 1.000001:
+        return False
+    c = segment_clearance(qx, qy, nx, ny, w)
+    if c > 0.0:
+        return False
+    on_boundary = here <= _ON_BOUNDARY and c >= -_ON_BOUNDARY
+    return not (on_boundary and segment_clearance(nx, ny, nx, ny, w) > here)
 
 
 @njit(cache=True)
@@ -232,6 +248,11 @@ def apf_point_sequence(
 ) -> ApfOutcome:
     """The APF point sequence from ``start`` to ``goal``.
 
+    The points are stepped in buffers of at most :data:`CHUNK_STEPS` (so memory
+    does not grow with a huge budget; the stuck tests restart at each buffer),
+    and the plan fails with ``time_budget`` once ``tuning.plan_time_budget_s``
+    is spent (checked between buffers and wall-follows).
+
     ``improved=False, escape=False`` is the traditional APF (Khatib), which
     stops at the first local minimum or oscillation. ``improved=True`` uses the
     improved fields; with ``escape=True`` every stop is escaped by
@@ -239,6 +260,7 @@ def apf_point_sequence(
     without a leave point, or the step budget is spent.
     """
     tuning = tuning or Tuning()
+    deadline = time.perf_counter() + tuning.plan_time_budget_s
     crit = stuck_criteria(tuning)
     prm = field_params(params)
     field = field_mask(improved, tuning.without)
@@ -248,15 +270,19 @@ def apf_point_sequence(
     memory = EscapeState(params, tuning)
     wall_follows = 0
     while True:
-        out = np.empty((seq.left + 1, 2))
+        if time.perf_counter() > deadline:
+            return seq.outcome(False, "time_budget", wall_follows)
+        out = np.empty((min(seq.left, CHUNK_STEPS) + 1, 2))
         q = seq.q
         n, code = apf_steps(q[0], q[1], g[0], g[1], world.kernel, prm, crit, field, out)
         status = StepStatus(code)
         seq.add(out[1:n])
         if status == StepStatus.REACHED:
             return seq.outcome(True, "", wall_follows)
-        if status == StepStatus.MAX_STEPS or seq.left == 0:
+        if seq.left == 0:
             return seq.outcome(False, "max_steps", wall_follows)
+        if status == StepStatus.MAX_STEPS:
+            continue  # the buffer filled before the budget: step on from here
         if not escape:
             return seq.outcome(False, stuck_reason(world, seq.q, g, status, params.rho0), 0)
         wf = _escape_by_wall(world, seq.q, g, params, tuning, memory)

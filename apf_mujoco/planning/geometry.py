@@ -43,6 +43,12 @@ ROUND = 2  # circle, or a sensed point at an end of what was seen of its obstacl
 SENSED_FACE_SPAN = 0.4
 
 
+#: A C-space clearance within this (m) of 0 is on the boundary: round-off of a
+#: start or goal placed exactly ``robot.radius`` from an obstacle or the border,
+#: which SCENARIO.md allows.
+BOUNDARY_TOL = 1e-9
+
+
 @njit(cache=True, inline="always")
 def _box_feature(qx, qy, b):
     """Workspace distance, outward unit normal and feature kind for one box."""

@@ -7,6 +7,15 @@ validates already-parsed data. Every violation of the format raises one
 wrong; nothing else escapes. All returned objects are immutable: frozen
 dataclasses, tuples and plain Python floats.
 
+The work any input can cause is bounded (our extension of the format, the
+``MAX_*`` constants below, each named in its error): the file size, the YAML
+document's size counting aliases as what they repeat (checked on the event
+stream before anything is built), the world, the step count of a plan, the
+rays, the counts of obstacles, cases and path points. Wrong values are
+described without building their full text. YAML is read by libyaml
+(``yaml.CSafeLoader``) when PyYAML has it, the pure-Python loader otherwise;
+both read the same documents.
+
 Conventions: lengths in metres, angles in radians, speeds in m/s; the world frame
 has its origin at the lower-left corner of the world, x to the right, y up.
 """
@@ -15,11 +24,12 @@ from __future__ import annotations
 
 import bisect
 import dataclasses
+import datetime
 import json
 import math
 import os
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from itertools import pairwise
@@ -59,6 +69,132 @@ FORMAT_VERSION = 1
 # floating-point noise, so a point exactly robot.radius away is not rejected.
 _EPS = 1e-9
 
+# Upper bounds: our extension of SCENARIO.md, so that no input can cause unbounded
+# work or memory. Each violation is a ScenarioError naming the file and the field.
+#: Largest scenario file read (bytes): 16 MiB.
+MAX_FILE_BYTES = 16 * 1024 * 1024
+#: Most values (scalars, lists, mappings) a YAML document may hold, counting every
+#: alias as the values it repeats (so an "alias bomb" is rejected while parsing).
+MAX_YAML_VALUES = 500_000
+#: Deepest nesting of lists and mappings in a YAML document.
+MAX_YAML_NESTING = 50
+#: Most items in any one list or mapping of a YAML document.
+MAX_YAML_ITEMS = 10_000
+#: Longest scenario or case name (characters).
+MAX_NAME_LENGTH = 256
+#: Largest world side (m): 10 km.
+MAX_WORLD_SIDE = 10_000.0
+#: Largest robot radius (m).
+MAX_ROBOT_RADIUS = 100.0
+#: Largest magnitude of any other number: coordinates, sizes, radii, speeds,
+#: ``params`` and ``sensing.range``.
+MAX_MAGNITUDE = 1.0e6
+#: Most APF steps around the world's border: world perimeter / ``params.step``
+#: (a 10 km square world at a step of 1 cm, a 10 m one at 10 micrometres).
+MAX_PERIMETER_STEPS = 4_000_000
+#: Most steps of one plan: ``tuning.budget_perimeters`` (and
+#: ``tuning.replan_budget_perimeters``) x world perimeter / ``params.step``; the
+#: default budget of 25 perimeters at MAX_PERIMETER_STEPS is exactly this.
+MAX_PLAN_STEPS = 100_000_000
+#: Most rangefinder rays (one every 0.1 degree).
+MAX_RAYS = 3600
+#: Most static obstacles.
+MAX_OBSTACLES = 10_000
+#: Most moving obstacles.
+MAX_MOVING_OBSTACLES = 1_000
+#: Most cases in one file.
+MAX_CASES = 1_000
+#: Most points of one path (moving obstacle or target).
+MAX_PATH_POINTS = 10_000
+#: Longest ``time_limit`` of a case (simulated seconds): one hour.
+MAX_TIME_LIMIT = 3600.0
+#: Largest integer ``tuning`` value, and largest ``tuning.narrower_walls``.
+MAX_TUNING_INT = 1_000_000
+MAX_NARROWER_WALLS = 16
+
+#: Longest text of one value in a message.
+_SHORT = 60
+
+
+def _finite(value: float) -> bool:
+    """Whether a number is a finite float (an integer too large for a float is not)."""
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def _scalar_text(value: object) -> str:
+    """The repr of a scalar, short whatever the value (long strings are cut first)."""
+    if isinstance(value, str):
+        return repr(value[: _SHORT + 1])
+    if isinstance(value, (bytes, bytearray)):
+        return repr(bytes(value[: _SHORT + 1]))
+    if value is None or isinstance(value, (bool, float, datetime.date, datetime.time)):
+        return repr(value)
+    if isinstance(value, int):
+        if value.bit_length() > 192:  # repr is slow, or refused, for huge integers
+            digits = int(value.bit_length() * math.log10(2)) + 1
+            return f"{'-' if value < 0 else ''}<integer of about {digits} digits>"
+        return repr(value)
+    return f"<{type(value).__name__}>"
+
+
+def _pieces(value: object, outer_list: bool = False) -> Iterator[str]:
+    """The repr of ``value``, lazily, piece by piece (tuples in brackets when ``outer_list``).
+
+    Every nested container yields its opening bracket before descending, so a
+    reader that stops after n characters never goes deeper than n levels.
+    """
+    if isinstance(value, (list, tuple)):
+        bracket = isinstance(value, list) or outer_list
+        yield "[" if bracket else "("
+        for i, item in enumerate(value):
+            if i:
+                yield ", "
+            yield from _pieces(item)
+        if not bracket and len(value) == 1:
+            yield ","
+        yield "]" if bracket else ")"
+    elif isinstance(value, Mapping):
+        yield "{"
+        for i, (key, item) in enumerate(value.items()):
+            if i:
+                yield ", "
+            yield from _pieces(key)
+            yield ": "
+            yield from _pieces(item)
+        yield "}"
+    elif isinstance(value, (set, frozenset)):
+        if not value:
+            yield f"{type(value).__name__}()"
+            return
+        yield "{"
+        for i, item in enumerate(value):
+            if i:
+                yield ", "
+            yield from _pieces(item)
+        yield "}"
+    else:
+        yield _scalar_text(value)
+
+
+def _short(value: object, limit: int = _SHORT, outer_list: bool = False) -> str:
+    """The repr of ``value`` cut to ``limit`` characters, without building the rest.
+
+    A YAML alias bomb (a list repeating a list repeating a list ...) or a huge
+    value is described in time and memory bounded by ``limit``.
+    """
+    out: list[str] = []
+    size = 0
+    for piece in _pieces(value, outer_list):
+        out.append(piece)
+        size += len(piece)
+        if size > limit:
+            break
+    text = "".join(out)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
 
 class ScenarioError(ValueError):
     """A bad scenario: one clear message naming the file, the field and the problem.
@@ -71,7 +207,8 @@ class ScenarioError(ValueError):
         self.source = source
         self.field = field
         self.problem = problem
-        message = f"{source}: {field}: {problem}" if field else f"{source}: {problem}"
+        shown = source if source.isprintable() else repr(source)  # one line, whatever the name
+        message = f"{shown}: {field}: {problem}" if field else f"{shown}: {problem}"
         super().__init__(message)
 
     def __reduce__(self) -> tuple[Any, ...]:
@@ -301,6 +438,9 @@ class Tuning:
 
     #: Step budget of one plan, in world perimeters.
     budget_perimeters: float = 25.0
+    #: Wall-clock budget of one plan (s); a plan that spends it fails with
+    #: reason ``time_budget``.
+    plan_time_budget_s: float = 60.0
 
     #: Mechanisms switched off (ablation studies): names of
     #: :data:`apf_mujoco.planning.mechanisms.MECHANISMS`.
@@ -315,14 +455,19 @@ class Tuning:
             name = f"tuning.{f.name}"
             if f.type in ("int", int):
                 if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                    raise TuningError(f"{name}: must be an integer >= 1, got {v!r}")
+                    raise TuningError(f"{name}: must be an integer >= 1, got {_short(v)}")
+                top = MAX_NARROWER_WALLS if f.name == "narrower_walls" else MAX_TUNING_INT
+                if v > top:
+                    raise TuningError(f"{name}: must be an integer <= {top}, got {_short(v)}")
                 continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise TuningError(f"{name}: must be a finite number, got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
+                raise TuningError(f"{name}: must be a finite number, got {_short(v)}")
             if v <= 0:
-                raise TuningError(f"{name}: must be > 0, got {v!r}")
+                raise TuningError(f"{name}: must be > 0, got {_short(v)}")
             if f.name.endswith("_fraction") and v > 1:
-                raise TuningError(f"{name}: must be a fraction in (0, 1], got {v!r}")
+                raise TuningError(f"{name}: must be a fraction in (0, 1], got {_short(v)}")
+            if v > MAX_MAGNITUDE:
+                raise TuningError(f"{name}: must be <= {MAX_MAGNITUDE:g}, got {_short(v)}")
             object.__setattr__(self, f.name, float(v))
 
     def _check_without(self) -> None:
@@ -335,7 +480,7 @@ class Tuning:
         bad += unknown_mechanisms(n for n in v if isinstance(n, str))
         if bad:
             raise TuningError(
-                f"tuning.without: unknown mechanism {bad[0]!r}; choose from: "
+                f"tuning.without: unknown mechanism {_short(bad[0])}; choose from: "
                 + ", ".join(MECHANISMS)
             )
         object.__setattr__(self, "without", frozenset(v))
@@ -391,8 +536,13 @@ class Scenario:
         for c in self.cases:
             if c.name == name:
                 return c
-        available = ", ".join(c.name for c in self.cases)
-        raise ScenarioError(self.source, "cases", f"no case named {name!r}; available: {available}")
+        shown = 20
+        available = ", ".join(c.name for c in self.cases[:shown])
+        if len(self.cases) > shown:
+            available += f", ... ({len(self.cases) - shown} more)"
+        raise ScenarioError(
+            self.source, "cases", f"no case named {_short(name)}; available: {available}"
+        )
 
     def select_cases(self, names: Sequence[str] | None) -> tuple[Case, ...]:
         """The named cases in the order given (duplicates dropped); all when empty/None."""
@@ -412,14 +562,23 @@ class Scenario:
                 raise ScenarioError(
                     self.source, field, f"unknown parameter (allowed: {', '.join(allowed)})"
                 )
-            checked[key] = _Checker(self.source).positive(value, field)
-        return dataclasses.replace(self, params=dataclasses.replace(self.params, **checked))
+            checked[key] = _Checker(self.source).positive(value, field, MAX_MAGNITUDE)
+        params = dataclasses.replace(self.params, **checked)
+        _Checker(self.source).work(self.world_size, params, self.tuning)
+        return dataclasses.replace(self, params=params)
 
 
 # ------------------------------------------------------------------------- validation
 
 _T = TypeVar("_T")
 _MISSING: Any = object()
+
+#: The top-level keys: required, then optional.
+_TOP_REQUIRED = ("format", "name", "world", "cases")
+_TOP_OPTIONAL = ("robot", "params", "tuning", "sensing", "obstacles", "moving_obstacles")
+#: Never allowed in a name: control characters (C0, DEL, C1), line and paragraph
+#: separators, and unpaired surrogates (which cannot even be printed or written).
+_BAD_NAME_CHAR = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\ud800-\udfff]")
 
 
 def _join(prefix: str, key: str) -> str:
@@ -433,17 +592,101 @@ def _describe(value: object) -> str:
     if isinstance(value, bool):
         return f"boolean {str(value).lower()}"
     if isinstance(value, str):
-        return f"string {value!r}"
+        return f"string {_short(value)}"
     if isinstance(value, Mapping):
         return "a mapping"
     if isinstance(value, (list, tuple)):
-        text = repr(list(value))
-        return f"list {text if len(text) <= 60 else text[:57] + '...'}"
-    return f"{type(value).__name__} {value!r}"
+        return f"list {_short(value, outer_list=True)}"
+    return f"{type(value).__name__} {_short(value)}"
+
+
+def _key_text(key: object) -> str:
+    """A mapping key as it appears in a field name: as is when short and printable."""
+    if isinstance(key, str):
+        return key if len(key) <= _SHORT and key.isprintable() else _short(key)
+    if key is None or isinstance(key, (bool, float)):
+        return str(key)
+    if isinstance(key, int) and key.bit_length() <= 192:
+        return str(key)
+    return _short(key)
+
+
+def _one_line(text: str, limit: int = 200) -> str:
+    """``text`` on one line, at most ``limit`` characters."""
+    line = " ".join(part.strip() for part in text.splitlines() if part.strip())
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+class _Shapes:
+    """The obstacles a start or goal must keep ``robot.radius`` from, with their fields.
+
+    Static obstacles come first, then the moving ones where they are at t = 0.
+    With many obstacles, :meth:`near` narrows them down with numpy (with a
+    generous tolerance); the caller then checks the candidates exactly, in order,
+    so the first offending obstacle is the one reported either way.
+    """
+
+    _VECTORISE_FROM = 64
+    _SLACK = 1e-3  # m; numbers are at most MAX_MAGNITUDE, float noise far below this
+
+    def __init__(self, obstacles: Sequence[Obstacle], moving: Sequence[MovingObstacle]) -> None:
+        self.shapes: list[Obstacle] = [*obstacles, *(m.shape_at(0.0) for m in moving)]
+        self.labels: list[tuple[str, bool]] = [
+            *((f"obstacles[{i}]", False) for i in range(len(obstacles))),
+            *((f"moving_obstacles[{j}]", True) for j in range(len(moving))),
+        ]
+        self._arrays: tuple[Any, ...] | None = None
+        if len(self.shapes) >= self._VECTORISE_FROM:
+            import numpy as np
+
+            boxes = [(i, s) for i, s in enumerate(self.shapes) if isinstance(s, Box)]
+            discs = [(i, s) for i, s in enumerate(self.shapes) if isinstance(s, Cylinder)]
+            box = np.array(
+                [
+                    (
+                        s.center[0],
+                        s.center[1],
+                        math.cos(s.yaw),
+                        math.sin(s.yaw),
+                        s.size[0],
+                        s.size[1],
+                    )
+                    for _, s in boxes
+                ],
+                dtype=np.float64,
+            ).reshape(-1, 6)
+            box[:, 4:] /= 2.0
+            disc = np.array(
+                [(s.center[0], s.center[1], s.radius) for _, s in discs], dtype=np.float64
+            ).reshape(-1, 3)
+            box_index = np.array([i for i, _ in boxes], dtype=np.intp)
+            disc_index = np.array([i for i, _ in discs], dtype=np.intp)
+            self._arrays = (np, box, box_index, disc, disc_index)
+
+    def near(self, p: Point, reach: float) -> Sequence[int]:
+        """Ascending indices of every shape closer than ``reach`` to ``p`` (or containing it)."""
+        if self._arrays is None:
+            return range(len(self.shapes))
+        np, box, box_index, disc, disc_index = self._arrays
+        limit = reach + self._SLACK
+        dist = np.hypot(p[0] - disc[:, 0], p[1] - disc[:, 1]) - disc[:, 2]
+        hits = [disc_index[dist < limit]]
+        dx, dy = p[0] - box[:, 0], p[1] - box[:, 1]
+        c, s = box[:, 2], box[:, 3]
+        ox = np.abs(c * dx + s * dy) - box[:, 4]
+        oy = np.abs(-s * dx + c * dy) - box[:, 5]
+        dist = np.hypot(np.maximum(ox, 0.0), np.maximum(oy, 0.0))
+        hits.append(box_index[dist < limit])
+        return sorted(np.concatenate(hits).tolist())
 
 
 class _Checker:
-    """Validates parsed data, raising :class:`ScenarioError` that names ``source``."""
+    """Validates parsed data, raising :class:`ScenarioError` that names ``source``.
+
+    Nothing here walks a value further than it checks it, and every list is
+    measured before it is walked, so the work is bounded by the MAX_* limits
+    however large (or alias-repeated) the data.
+    """
 
     def __init__(self, source: str) -> None:
         self.source = source
@@ -466,7 +709,7 @@ class _Checker:
         for key in value:
             if not isinstance(key, str) or key not in allowed:
                 raise self.fail(
-                    _join(field, str(key)), f"unknown key (allowed: {', '.join(allowed)})"
+                    _join(field, _key_text(key)), f"unknown key (allowed: {', '.join(allowed)})"
                 )
         for key in required:
             if key not in value:
@@ -478,9 +721,14 @@ class _Checker:
         value = data.get(key)
         return _MISSING if value is None else value
 
-    def items(self, value: object, field: str) -> list[Any]:
+    def items(
+        self, value: object, field: str, limit: int | None = None, what: str = "items"
+    ) -> list[Any]:
+        """A list of at most ``limit`` items (measured before it is copied)."""
         if not isinstance(value, (list, tuple)):
             raise self.fail(field, f"must be a list, got {_describe(value)}")
+        if limit is not None and len(value) > limit:
+            raise self.fail(field, f"too many {what}: {len(value)} (at most {limit})")
         return list(value)
 
     # -- scalars
@@ -490,22 +738,29 @@ class _Checker:
         try:
             result = float(value)
         except OverflowError:
-            raise self.fail(field, f"must be finite, got {value!r}") from None
+            raise self.fail(field, f"must be finite, got {_short(value)}") from None
         if not math.isfinite(result):
             raise self.fail(field, f"must be finite, got {result!r}")
         return result
 
-    def positive(self, value: object, field: str) -> float:
+    def positive(
+        self, value: object, field: str, maximum: float | None = None, unit: str = ""
+    ) -> float:
+        """A finite number > 0 (and at most ``maximum``, in ``unit``, when given)."""
         result = self.number(value, field)
         if result <= 0.0:
             raise self.fail(field, f"must be > 0, got {result!r}")
+        if maximum is not None and result > maximum:
+            raise self.fail(field, f"must be at most {maximum:g}{unit}, got {result:g}")
         return result
 
-    def integer(self, value: object, field: str, minimum: int) -> int:
+    def integer(self, value: object, field: str, minimum: int, maximum: int | None = None) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(field, f"must be an integer, got {_describe(value)}")
         if value < minimum:
-            raise self.fail(field, f"must be an integer >= {minimum}, got {value}")
+            raise self.fail(field, f"must be an integer >= {minimum}, got {_short(value)}")
+        if maximum is not None and value > maximum:
+            raise self.fail(field, f"must be an integer <= {maximum}, got {_short(value)}")
         return int(value)
 
     def boolean(self, value: object, field: str) -> bool:
@@ -514,14 +769,32 @@ class _Checker:
         return value
 
     def name(self, value: object, field: str) -> str:
+        """A short printable string (any characters but control characters)."""
         if not isinstance(value, str):
             raise self.fail(field, f"must be a string, got {_describe(value)}")
+        if len(value) > MAX_NAME_LENGTH:
+            raise self.fail(field, f"too long: {len(value)} characters (at most {MAX_NAME_LENGTH})")
+        bad = _BAD_NAME_CHAR.search(value)
+        if bad is not None:
+            raise self.fail(
+                field,
+                f"must not contain control characters, got U+{ord(bad.group()):04X} "
+                f"at character {bad.start() + 1} of {_short(value)}",
+            )
         if not value.strip():
             raise self.fail(field, "must be a non-empty string")
         return value
 
-    def point(self, value: object, field: str, positive: bool = False) -> Point:
-        """A list of exactly two finite numbers (both > 0 when ``positive``)."""
+    def point(
+        self,
+        value: object,
+        field: str,
+        positive: bool = False,
+        maximum: float = MAX_MAGNITUDE,
+        bound: str = "each coordinate",
+    ) -> Point:
+        """A list of exactly two finite numbers (both > 0 when ``positive``), each
+        at most ``maximum`` in magnitude."""
         what = "two finite numbers > 0" if positive else "two finite numbers"
         if not isinstance(value, (list, tuple)) or len(value) != 2:
             raise self.fail(field, f"must be a list of {what} [x, y], got {_describe(value)}")
@@ -532,10 +805,12 @@ class _Checker:
             raise self.fail(
                 field, f"must be a list of {what} [x, y], got {_describe(value)}"
             ) from err
+        if abs(x) > maximum or abs(y) > maximum:
+            raise self.fail(field, f"{bound} must be at most {maximum:g} m, got [{x:g}, {y:g}]")
         return (x, y)
 
     def path(self, value: object, field: str) -> tuple[Point, ...]:
-        points = self.items(value, field)
+        points = self.items(value, field, MAX_PATH_POINTS, "points")
         if len(points) < 2:
             raise self.fail(field, f"must have at least 2 points, got {len(points)}")
         return tuple(self.point(p, f"{field}[{i}]") for i, p in enumerate(points))
@@ -552,15 +827,22 @@ class _Checker:
             return default
         return check(data[key], _join(field, key))
 
+    def bounded(self, maximum: float, unit: str = "") -> Callable[[object, str], float]:
+        """A check for a finite number in (0, ``maximum``]."""
+        return lambda v, f: self.positive(v, f, maximum, unit)
+
     # -- the parts of a scenario
     def robot(self, value: object) -> Robot:
         if value is _MISSING:
             return Robot()
         data = self.mapping(value, "robot", (), ("radius", "max_speed"))
         d = Robot()
+        radius = self.bounded(MAX_ROBOT_RADIUS, " m")
         return Robot(
-            radius=self.optional(data, "radius", "robot", self.positive, d.radius),
-            max_speed=self.optional(data, "max_speed", "robot", self.positive, d.max_speed),
+            radius=self.optional(data, "radius", "robot", radius, d.radius),
+            max_speed=self.optional(
+                data, "max_speed", "robot", self.bounded(MAX_MAGNITUDE), d.max_speed
+            ),
         )
 
     def params(self, value: object) -> Params:
@@ -568,7 +850,9 @@ class _Checker:
             return Params()
         names = [f.name for f in dataclasses.fields(Params)]
         data = self.mapping(value, "params", (), names)
-        return Params(**{k: self.positive(v, f"params.{k}") for k, v in data.items()})
+        return Params(
+            **{k: self.positive(v, f"params.{k}", MAX_MAGNITUDE) for k, v in data.items()}
+        )
 
     def tuning(self, value: object) -> Tuning:
         if value is _MISSING:
@@ -592,9 +876,31 @@ class _Checker:
         data = self.mapping(value, "sensing", (), ("range", "rays"))
         d = Sensing()
         return Sensing(
-            range=self.optional(data, "range", "sensing", self.positive, d.range),
-            rays=self.optional(data, "rays", "sensing", lambda v, f: self.integer(v, f, 4), d.rays),
+            range=self.optional(data, "range", "sensing", self.bounded(MAX_MAGNITUDE), d.range),
+            rays=self.optional(
+                data, "rays", "sensing", lambda v, f: self.integer(v, f, 4, MAX_RAYS), d.rays
+            ),
         )
+
+    def work(self, world: Point, params: Params, tuning: Tuning) -> None:
+        """One plan's step counts stay within MAX_PERIMETER_STEPS and MAX_PLAN_STEPS."""
+        perimeter = 2.0 * (world[0] + world[1])
+        steps = perimeter / params.step
+        if steps > MAX_PERIMETER_STEPS:
+            raise self.fail(
+                "params.step",
+                f"{params.step:g} m is too small for this world: its perimeter "
+                f"({perimeter:g} m) would be {steps:.3g} steps, at most {MAX_PERIMETER_STEPS} "
+                f"allowed (a step of at least about {perimeter / MAX_PERIMETER_STEPS:.4g} m)",
+            )
+        for key in ("budget_perimeters", "replan_budget_perimeters"):
+            perimeters = getattr(tuning, key)
+            if perimeters * steps > MAX_PLAN_STEPS:
+                raise self.fail(
+                    f"tuning.{key}",
+                    f"{perimeters:g} world perimeters would be {perimeters * steps:.3g} steps "
+                    f"of {params.step:g} m in one plan, at most {MAX_PLAN_STEPS} allowed",
+                )
 
     def shape(self, value: object, field: str, moving: bool) -> tuple[Obstacle, dict[str, Any]]:
         """A box or cylinder; moving ones have path/speed/loop instead of a center."""
@@ -619,19 +925,18 @@ class _Checker:
             center = self.point(data["center"], _join(field, "center"))
         shape: Obstacle
         if kind == "box":
-            size = self.point(data["size"], _join(field, "size"), positive=True)
+            size = self.point(data["size"], _join(field, "size"), positive=True, bound="each side")
             yaw = self.optional(data, "yaw", field, self.number, 0.0)
             shape = Box(center=center, size=size, yaw=yaw)
         else:
-            shape = Cylinder(
-                center=center, radius=self.positive(data["radius"], _join(field, "radius"))
-            )
+            radius = self.positive(data["radius"], _join(field, "radius"), MAX_MAGNITUDE, " m")
+            shape = Cylinder(center=center, radius=radius)
         return shape, data
 
     def motion(self, data: Mapping[str, Any], field: str) -> PathMotion:
         return PathMotion(
             path=self.path(data["path"], _join(field, "path")),
-            speed=self.positive(data["speed"], _join(field, "speed")),
+            speed=self.positive(data["speed"], _join(field, "speed"), MAX_MAGNITUDE, " m/s"),
             loop=self.optional(data, "loop", field, self.boolean, False),
         )
 
@@ -639,15 +944,9 @@ class _Checker:
         shape, data = self.shape(value, field, moving=True)
         return MovingObstacle(shape=shape, motion=self.motion(data, field))
 
-    def clearance(
-        self,
-        p: Point,
-        field: str,
-        world: Point,
-        robot: Robot,
-        obstacles: Sequence[Obstacle],
-    ) -> None:
-        """``p`` must be in the world and at least robot.radius from its border and obstacles."""
+    def clearance(self, p: Point, field: str, world: Point, robot: Robot, shapes: _Shapes) -> None:
+        """``p`` must be in the world and at least robot.radius from its border, the
+        static obstacles and the moving ones where they are at t = 0."""
         r = robot.radius
         w, h = world
         if not (0.0 <= p[0] <= w and 0.0 <= p[1] <= h):
@@ -658,34 +957,29 @@ class _Checker:
                 field,
                 f"closer than robot.radius ({r:g} m) to the world border ({border:.3g} m)",
             )
-        for i, obstacle in enumerate(obstacles):
-            dist, inside = _distance_to(obstacle, p)
+        for i in shapes.near(p, r):
+            label, moving = shapes.labels[i]
+            dist, inside = _distance_to(shapes.shapes[i], p)
             if inside:
-                raise self.fail(field, f"inside obstacle obstacles[{i}]")
+                where = f"moving obstacle {label} (where it is at t = 0)" if moving else label
+                raise self.fail(field, f"inside {'' if moving else 'obstacle '}{where}")
             if dist < r - _EPS:
+                where = f"{label} at t = 0" if moving else label
                 raise self.fail(
-                    field,
-                    f"closer than robot.radius ({r:g} m) to obstacles[{i}] ({dist:.3g} m)",
+                    field, f"closer than robot.radius ({r:g} m) to {where} ({dist:.3g} m)"
                 )
 
-    def case(
-        self,
-        value: object,
-        field: str,
-        world: Point,
-        robot: Robot,
-        obstacles: Sequence[Obstacle],
-    ) -> Case:
+    def case(self, value: object, field: str, world: Point, robot: Robot, shapes: _Shapes) -> Case:
         data = self.mapping(
             value, field, ("name", "start", "goal"), ("knowledge", "target_motion", "time_limit")
         )
         name = self.name(data["name"], _join(field, "name"))
         start = self.point(data["start"], _join(field, "start"))
         goal = self.point(data["goal"], _join(field, "goal"))
-        self.clearance(start, _join(field, "start"), world, robot, obstacles)
-        self.clearance(goal, _join(field, "goal"), world, robot, obstacles)
+        self.clearance(start, _join(field, "start"), world, robot, shapes)
+        self.clearance(goal, _join(field, "goal"), world, robot, shapes)
         knowledge = data.get("knowledge", "known")
-        if knowledge not in KNOWLEDGE_LEVELS:
+        if not isinstance(knowledge, str) or knowledge not in KNOWLEDGE_LEVELS:
             raise self.fail(
                 _join(field, "knowledge"),
                 f"must be one of {', '.join(KNOWLEDGE_LEVELS)}, got {_describe(knowledge)}",
@@ -702,12 +996,14 @@ class _Checker:
                     f"must equal goal {list(goal)} (the target starts at the goal), "
                     f"got {list(first)}",
                 )
-        time_limit = self.optional(data, "time_limit", field, self.positive, 120.0)
+        time_limit = self.optional(
+            data, "time_limit", field, self.bounded(MAX_TIME_LIMIT, " s"), 120.0
+        )
         return Case(
             name=name,
             start=start,
             goal=goal,
-            knowledge=knowledge,
+            knowledge=knowledge,  # type: ignore[arg-type]  # checked above
             target_motion=target_motion,
             time_limit=time_limit,
         )
@@ -719,49 +1015,54 @@ class _Checker:
             )
         if not isinstance(data, Mapping):
             raise self.fail("", f"top level must be a mapping, got {_describe(data)}")
-        top = self.mapping(
-            data,
-            "",
-            ("format", "name", "world", "cases"),
-            ("robot", "params", "tuning", "sensing", "obstacles", "moving_obstacles"),
-        )
+        top = self.mapping(data, "", _TOP_REQUIRED, _TOP_OPTIONAL)
         fmt = top["format"]
         if isinstance(fmt, bool) or not isinstance(fmt, int) or fmt != FORMAT_VERSION:
             raise self.fail("format", f"must be the integer {FORMAT_VERSION}, got {_describe(fmt)}")
         name = self.name(top["name"], "name")
         world = self.mapping(top["world"], "world", ("size",))
-        world_size = self.point(world["size"], "world.size", positive=True)
+        world_size = self.point(
+            world["size"], "world.size", positive=True, maximum=MAX_WORLD_SIDE, bound="each side"
+        )
         robot = self.robot(self.section(top, "robot"))
         params = self.params(self.section(top, "params"))
         tuning = self.tuning(self.section(top, "tuning"))
         sensing = self.sensing(self.section(top, "sensing"))
+        self.work(world_size, params, tuning)
 
         raw_obstacles = self.section(top, "obstacles")
         obstacles = tuple(
             self.shape(o, f"obstacles[{i}]", moving=False)[0]
             for i, o in enumerate(
-                [] if raw_obstacles is _MISSING else self.items(raw_obstacles, "obstacles")
+                []
+                if raw_obstacles is _MISSING
+                else self.items(raw_obstacles, "obstacles", MAX_OBSTACLES, "obstacles")
             )
         )
         raw_moving = self.section(top, "moving_obstacles")
         moving = tuple(
             self.moving_obstacle(o, f"moving_obstacles[{i}]")
             for i, o in enumerate(
-                [] if raw_moving is _MISSING else self.items(raw_moving, "moving_obstacles")
+                []
+                if raw_moving is _MISSING
+                else self.items(
+                    raw_moving, "moving_obstacles", MAX_MOVING_OBSTACLES, "moving obstacles"
+                )
             )
         )
 
-        raw_cases = self.items(top["cases"], "cases")
+        raw_cases = self.items(top["cases"], "cases", MAX_CASES, "cases")
         if not raw_cases:
             raise self.fail("cases", "must contain at least one case")
+        shapes = _Shapes(obstacles, moving)
         cases: list[Case] = []
         seen: dict[str, int] = {}
         for i, raw in enumerate(raw_cases):
-            case = self.case(raw, f"cases[{i}]", world_size, robot, obstacles)
+            case = self.case(raw, f"cases[{i}]", world_size, robot, shapes)
             if case.name in seen:
                 raise self.fail(
                     f"cases[{i}].name",
-                    f"duplicate case name {case.name!r} (also cases[{seen[case.name]}])",
+                    f"duplicate case name {_short(case.name)} (also cases[{seen[case.name]}])",
                 )
             seen[case.name] = i
             cases.append(case)
@@ -788,43 +1089,228 @@ def scenario_from_dict(data: object, source: str = "<data>") -> Scenario:
 # ---------------------------------------------------------------------------- parsing
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that rejects duplicate keys and reads ``1e3`` as a float.
+class _StrictConstruction:
+    """For a PyYAML safe loader: duplicate keys are an error and ``1e3`` is a float.
 
     PyYAML follows YAML 1.1, where a float needs a dot; JSON writers emit ``1e-05``.
     """
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: set[tuple[str, str]] = set()
-        for key_node, _ in node.value:
+        for key_node, _ in node.value if isinstance(node, yaml.MappingNode) else ():
             if isinstance(key_node, yaml.ScalarNode) and key_node.tag != "tag:yaml.org,2002:merge":
                 key = (key_node.tag, key_node.value)
                 if key in seen:
                     raise yaml.constructor.ConstructorError(
                         "while constructing a mapping",
                         node.start_mark,
-                        f"found duplicate key {key_node.value!r}",
+                        f"found duplicate key {_short(key_node.value)}",
                         key_node.start_mark,
                     )
                 seen.add(key)
-        return super().construct_mapping(node, deep=deep)
+        return super().construct_mapping(node, deep=deep)  # type: ignore[misc]
+
+    def construct_object(self, node: yaml.Node, deep: bool = False) -> Any:
+        """PyYAML's, but a value its constructors choke on (``!!timestamp x`` raises
+        AttributeError, ``!!bool x`` KeyError, a 5000-digit int ValueError) is a
+        ConstructorError at the node, like every other YAML error."""
+        try:
+            return super().construct_object(node, deep=deep)  # type: ignore[misc]
+        except yaml.YAMLError:
+            raise
+        except (ArithmeticError, AttributeError, LookupError, TypeError, ValueError) as err:
+            kind = str(node.tag).rsplit(":", 1)[-1]
+            value = f" {_short(node.value)}" if isinstance(node, yaml.ScalarNode) else ""
+            plain = isinstance(err, (ArithmeticError, ValueError)) and str(err)
+            why = _one_line(str(err)) if plain else f"not a valid {kind}"
+            raise yaml.constructor.ConstructorError(
+                None, None, f"cannot parse {kind}{value}: {why}", node.start_mark
+            ) from None
 
 
-_StrictLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"),
+class _PyStrictLoader(_StrictConstruction, yaml.SafeLoader):
+    """The strict loader in pure Python."""
+
+
+_StrictLoader: type[Any] = _PyStrictLoader
+if getattr(yaml, "__with_libyaml__", False):
+
+    class _CStrictLoader(_StrictConstruction, yaml.CSafeLoader):  # type: ignore[misc]
+        """The strict loader on libyaml: the same documents, several times faster."""
+
+    _StrictLoader = _CStrictLoader
+
+for _loader in {_PyStrictLoader, _StrictLoader}:
+    _loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+        list("-+0123456789"),
+    )
+
+#: Characters YAML allows nowhere in a stream (the readers of PyYAML and libyaml).
+_YAML_NON_PRINTABLE = re.compile(
+    "[^\x09\x0a\x0d\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]"
 )
+
+
+def _where(mark: Any) -> str:
+    return f"line {mark.line + 1}, column {mark.column + 1}"
+
+
+class _Frame:
+    """An open list or mapping while :func:`_prescan` walks the events."""
+
+    __slots__ = ("anchor", "field", "is_map", "items", "key_next", "start", "value_field")
+
+    def __init__(self, field: str, is_map: bool, start: int, anchor: str | None) -> None:
+        self.field = field
+        self.is_map = is_map
+        self.start = start  # values counted before this one
+        self.anchor = anchor
+        self.items = 0
+        self.key_next = True
+        self.value_field = field
+
+
+def _prescan(loader: Any, source: str) -> None:
+    """Walk a YAML document's events once, building nothing, and reject early what
+    would make loading or checking it expensive.
+
+    Rejected, each naming the field: an unknown top-level key (before its value
+    is read); a list or mapping of more than MAX_YAML_ITEMS items; nesting deeper
+    than MAX_YAML_NESTING; an alias inside the node it refers to; a document of
+    more than MAX_YAML_VALUES values, every alias counting as the values it
+    repeats (an alias bomb stops here after a few hundred events). Memory: one
+    number per anchor and one frame per open collection.
+    """
+    allowed = (*_TOP_REQUIRED, *_TOP_OPTIONAL)
+    values = 0
+    sizes: dict[str, int] = {}  # anchor -> the values it stands for
+    unfinished: set[str] = set()  # anchors of open collections
+    stack: list[_Frame] = []
+    while loader.check_event():
+        event = loader.get_event()
+        if isinstance(event, yaml.CollectionEndEvent):
+            frame = stack.pop()
+            if frame.anchor is not None:
+                sizes[frame.anchor] = values - frame.start
+                unfinished.discard(frame.anchor)
+            continue
+        if isinstance(event, yaml.DocumentStartEvent):
+            sizes.clear()
+            unfinished.clear()
+            continue
+        if not isinstance(event, yaml.NodeEvent):
+            continue
+        field = ""
+        if stack:
+            parent = stack[-1]
+            if not parent.is_map:
+                field = f"{parent.field}[{parent.items}]"
+                parent.items += 1
+            elif parent.key_next:
+                parent.items += 1
+                is_scalar = isinstance(event, yaml.ScalarEvent)
+                key = _key_text(event.value) if is_scalar else "?"
+                parent.value_field = field = _join(parent.field, key)
+                merge = is_scalar and event.implicit[0] and event.value == "<<"
+                if len(stack) == 1 and is_scalar and not merge and event.value not in allowed:
+                    raise ScenarioError(
+                        source, field, f"unknown key (allowed: {', '.join(allowed)})"
+                    )
+            else:
+                field = parent.value_field
+            if parent.is_map:
+                parent.key_next = not parent.key_next
+            if parent.items > MAX_YAML_ITEMS:
+                raise ScenarioError(
+                    source,
+                    parent.field,
+                    f"too many items: more than {MAX_YAML_ITEMS} (at {_where(event.start_mark)})",
+                )
+        if isinstance(event, yaml.AliasEvent):
+            if event.anchor in unfinished:
+                raise ScenarioError(
+                    source,
+                    field,
+                    f"alias *{_key_text(event.anchor)} at {_where(event.start_mark)} is inside "
+                    "the node it refers to (a recursive alias)",
+                )
+            values += sizes.get(event.anchor, 1)  # an undefined one: the composer says so
+            if values > MAX_YAML_VALUES:
+                raise ScenarioError(
+                    source,
+                    field,
+                    f"alias *{_key_text(event.anchor)} at {_where(event.start_mark)} expands the "
+                    f"document beyond {MAX_YAML_VALUES} values (aliases count as the values "
+                    "they repeat)",
+                )
+            continue
+        values += 1
+        if values > MAX_YAML_VALUES:
+            raise ScenarioError(
+                source,
+                "",
+                f"document too large: more than {MAX_YAML_VALUES} values "
+                f"(at {_where(event.start_mark)})",
+            )
+        if isinstance(event, yaml.CollectionStartEvent):
+            if len(stack) >= MAX_YAML_NESTING:
+                raise ScenarioError(
+                    source,
+                    field,
+                    f"nested too deeply: more than {MAX_YAML_NESTING} levels "
+                    f"(at {_where(event.start_mark)})",
+                )
+            stack.append(
+                _Frame(field, isinstance(event, yaml.MappingStartEvent), values - 1, event.anchor)
+            )
+            if event.anchor is not None:
+                unfinished.add(event.anchor)
+        elif event.anchor is not None:
+            sizes[event.anchor] = 1
+
+
+def _parse_yaml(text: str, source: str, loader_class: type[Any] | None = None) -> object:
+    """The data of a YAML document, after :func:`_prescan` found it bounded."""
+    bad = _YAML_NON_PRINTABLE.search(text)
+    if bad is not None:
+        at = bad.start()
+        line = text.count("\n", 0, at) + 1
+        column = at - (text.rfind("\n", 0, at) + 1) + 1
+        raise ScenarioError(
+            source,
+            "",
+            f"YAML syntax error at line {line}, column {column}: "
+            f"character U+{ord(bad.group()):04X} is not allowed (a control character)",
+        )
+    loader_class = loader_class or _StrictLoader
+    scan = loader_class(text)
+    try:
+        _prescan(scan, source)
+    finally:
+        scan.dispose()
+    loader = loader_class(text)
+    try:
+        return loader.get_single_data()
+    except yaml.YAMLError:
+        raise
+    except (ArithmeticError, AttributeError, LookupError, TypeError, ValueError) as err:
+        # a constructor choking inside a collection's generator, past construct_object
+        problem = _one_line(str(err)) or type(err).__name__
+        raise ScenarioError(source, "", f"YAML error: cannot parse: {problem}") from None
+    finally:
+        loader.dispose()
 
 
 def _yaml_problem(err: yaml.YAMLError) -> str:
     mark = getattr(err, "problem_mark", None)
     problem = getattr(err, "problem", None) or str(err)
-    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    where = f" at {_where(mark)}" if mark is not None else ""
     kind = (
         "YAML error" if isinstance(err, yaml.constructor.ConstructorError) else "YAML syntax error"
     )
-    return f"{kind}{where}: {problem}"
+    return f"{kind}{where}: {_one_line(problem)}"
 
 
 def _parse_json(text: str, source: str) -> object:
@@ -832,7 +1318,7 @@ def _parse_json(text: str, source: str) -> object:
         result: dict[str, Any] = {}
         for key, value in pairs:
             if key in result:
-                raise ScenarioError(source, "", f"JSON error: duplicate key {key!r}")
+                raise ScenarioError(source, "", f"JSON error: duplicate key {_short(key)}")
             result[key] = value
         return result
 
@@ -856,18 +1342,13 @@ def packaged_scenario(name: str) -> Path | None:
     return scenarios.path(name)
 
 
-def load_scenario(path: str | os.PathLike[str]) -> Scenario:
-    """Read and validate a scenario file (``.json`` as JSON, anything else as YAML).
-
-    A ``path`` that names no existing file but the name of a packaged example
-    (``"paper_like"``, see :mod:`apf_mujoco.scenarios`) loads that example.
-    """
-    source = os.fspath(path)
-    file = Path(source)
-    if not file.exists() and (packaged := packaged_scenario(source)) is not None:
-        file = packaged
+def _read_text(file: Path, source: str) -> str:
+    """The text of ``file`` (UTF-8, an optional BOM, universal newlines), at most
+    MAX_FILE_BYTES long: a larger file is rejected before it is read."""
     try:
-        text = file.read_text(encoding="utf-8-sig")
+        with open(file, "rb") as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
+            size = os.fstat(stream.fileno()).st_size
     except FileNotFoundError:
         from apf_mujoco import scenarios
 
@@ -877,21 +1358,54 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         ) from None
     except IsADirectoryError:
         raise ScenarioError(source, "", "is a directory, not a scenario file") from None
-    except UnicodeDecodeError as err:
-        raise ScenarioError(source, "", f"not UTF-8 text ({err.reason})") from None
     except OSError as err:
         raise ScenarioError(source, "", f"cannot read file: {err.strerror or err}") from None
+    except ValueError:  # a NUL in the name
+        raise ScenarioError(source, "", "not a valid file name (it contains a NUL)") from None
+    if len(raw) > MAX_FILE_BYTES:
+        amount = f"{size} bytes" if size > MAX_FILE_BYTES else f"more than {MAX_FILE_BYTES} bytes"
+        raise ScenarioError(
+            source,
+            "",
+            f"file too large: {amount} (at most {MAX_FILE_BYTES} bytes, "
+            f"{MAX_FILE_BYTES // 2**20} MiB)",
+        )
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise ScenarioError(source, "", f"not UTF-8 text ({err.reason})") from None
+    if "\r" in text:  # as text mode reads it
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    return text
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Read and validate a scenario file (``.json`` as JSON, anything else as YAML).
+
+    A ``path`` that names no existing file but the name of a packaged example
+    (``"paper_like"``, see :mod:`apf_mujoco.scenarios`) loads that example.
+    The work is bounded whatever the file: see the ``MAX_*`` limits.
+    """
+    source = os.fspath(path)
+    file = Path(source)
+    try:
+        exists = file.exists()
+    except OSError as err:  # e.g. a name too long
+        raise ScenarioError(source, "", f"cannot read file: {err.strerror or err}") from None
+    if not exists and (packaged := packaged_scenario(source)) is not None:
+        file = packaged
+    text = _read_text(file, source)
     try:
         if file.suffix.lower() == ".json":
             data = _parse_json(text, source)
         else:
-            data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader subclass
+            data = _parse_yaml(text, source)  # SafeLoader-based: no Python objects
     except yaml.YAMLError as err:
         raise ScenarioError(source, "", _yaml_problem(err)) from None
     except RecursionError:
         raise ScenarioError(source, "", "document is nested too deeply") from None
     except ScenarioError:
         raise
-    except ValueError as err:  # e.g. an integer literal beyond Python's digit limit
-        raise ScenarioError(source, "", f"cannot parse: {err}") from None
+    except (ValueError, OverflowError) as err:  # e.g. an integer beyond Python's digit limit
+        raise ScenarioError(source, "", f"cannot parse: {_one_line(str(err))}") from None
     return scenario_from_dict(data, source)

@@ -28,7 +28,7 @@ import shapely
 from numba import njit
 from shapely.geometry import LineString, MultiPolygon, Point
 
-from apf_mujoco.planning.geometry import obstacle_features, segment_clearance
+from apf_mujoco.planning.geometry import BOUNDARY_TOL, obstacle_features, segment_clearance
 from apf_mujoco.planning.perception import Scan, visible_sides
 from apf_mujoco.planning.scenario import Tuning
 from apf_mujoco.planning.world import WorldView
@@ -211,7 +211,7 @@ def _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, a
     final = dist <= lookahead
     candidates = np.flatnonzero(ok | final)
     for i in candidates[candidates >= 1]:
-        if final[i] and world.segment_clearance(walk[i], g) >= 0.0:
+        if final[i] and world.segment_clearance(walk[i], g) >= -BOUNDARY_TOL:
             k = max(1, math.ceil(dist[i] / step))
             approach = walk[i] + delta[i] * (np.arange(1, k + 1) / k)[:, None]
             return WallFollowResult(np.vstack([walk[1 : i + 1], approach]), True, direction)

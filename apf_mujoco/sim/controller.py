@@ -4,7 +4,8 @@
 control step it
 
 1. projects the robot position onto the path (closest point, searched in a window
-   around the previous progress so a path that doubles back cannot make it jump);
+   from the previous progress on, so a path that doubles back cannot make it jump
+   back, and a robot turning at a cusp passes on to the outgoing leg);
 2. aims along the path at a *carrot* a lookahead distance ahead of that closest point
    (pure pursuit on the path's own chord, so the heading turns smoothly just before a
    corner), and adds a cross-track correction ``-k_ct * e`` that pulls the robot back
@@ -16,7 +17,18 @@ control step it
    ``sqrt(a_lat / kappa)``; braking back from every vertex and from the end of the path
    (where the speed is 0) so that ``v <= sqrt(v_next^2 + 2 a_dec s)``; near the end also
    ``v <= k_stop * distance`` for a smooth stop;
-4. limits the command norm to ``max_speed`` and its change to ``max_accel * dt``.
+4. limits the command norm to ``max_speed`` and its change to ``max_accel * dt``;
+5. given the gaps to the known obstacles (``clearances``), holds the speed *towards*
+   each to what can be braked ``SAFETY_GAP`` short of it (the clearance filter).
+
+Why the filter: the tracking error (5 to 20 mm at corners, below) is larger than the
+clearance of some plans -- the generated world ``seed 3, c3`` passes an obstacle
+0.15 mm off and was driven 6 mm off the path, into it. No tracking gain removes that
+(a path at clearance 0 leaves no room for any error), so the tracker bounds the error
+*towards obstacles* instead of the error itself: a plan that is collision-free in
+C-space, however thin, is driven without contact, the robot sliding ``SAFETY_GAP``
+(1 mm) off the obstacle where the plan is closer. Far from obstacles (where the
+limit exceeds ``max_speed``) it does nothing.
 
 Measured in MuJoCo (``models/omni_base.xml``, kv = 500, 5 kg, 20 Hz control, 500 Hz
 physics, max_speed 1 m/s, max_accel 2 m/s^2, default gains): the 14 m L-shaped path of
@@ -25,9 +37,13 @@ polyline, in 15.9 s, stopping 4 mm from its end; a 3 m radius arc sampled every 
 at 0.5 m/s within 0.5 mm; the planned paths of the ten paper-like cases within 0.5 to
 17 mm (the largest at sharp RS corners). Speed never exceeds ``max_speed`` (the
 first-order velocity drives cannot overshoot a command whose norm is bounded).
+With the filter, 240 straight paths *through* the obstacles of random worlds, at
+0.5, 1 and 2 m/s, end with the robot stopped in front of them: 0 contacts, least gap
+0.98 mm.
 
 :func:`polyline_distance` gives the distance of points to a polyline (used for the
-"max deviation from plan" of an episode).
+"max deviation from plan" of an episode); :func:`simplify_path` cuts the loops and
+cusps of an APF point sequence where the shortcut is at least as clear.
 """
 
 from __future__ import annotations
@@ -36,7 +52,14 @@ import math
 
 import numpy as np
 
-__all__ = ["PathTracker", "polyline_distance"]
+__all__ = [
+    "SAFETY_GAP",
+    "PathTracker",
+    "approach_speed_limit",
+    "limit_approach",
+    "polyline_distance",
+    "simplify_path",
+]
 
 
 def _clean_path(path: np.ndarray | list[list[float]]) -> np.ndarray:
@@ -87,6 +110,122 @@ def free_distance(p: np.ndarray, u: np.ndarray, points: np.ndarray, radius: floa
     return float(np.min(along[hit] - np.sqrt(radius * radius - perp2[hit])))
 
 
+#: Gap (m) the clearance filter keeps between the robot disc and every obstacle it
+#: is told about: the robot is never steered closer, whatever the path asks for.
+SAFETY_GAP = 0.001
+#: Loop erasure tries at most this many revisits of one point (the farthest first).
+_MAX_LOOP_TRIES = 32
+
+
+def approach_speed_limit(
+    clearance: np.ndarray, gap: float, decel: float, delay: float
+) -> np.ndarray:
+    """Largest speed towards an obstacle at ``clearance`` that can still be stopped
+    ``gap`` away from it: ``u`` with ``u * delay + u^2 / (2 decel) = clearance - gap``.
+
+    ``delay`` is the travel before braking takes effect (the control period, half a
+    period for braking in steps, and the drive's response time); 0 at ``gap`` or closer.
+    """
+    room = np.maximum(np.asarray(clearance, dtype=float) - gap, 0.0)
+    return decel * (np.sqrt(delay * delay + 2.0 * room / decel) - delay)
+
+
+def limit_approach(v: np.ndarray, normals: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """The velocity closest to ``v`` whose speed towards each obstacle ``i`` is at most
+    ``limits[i]``: ``-normals[i] . v <= limits[i]`` (``normals`` are unit vectors away
+    from the obstacles, ``limits >= 0``).
+
+    An exact 2-D quadratic program: the optimum is ``v`` itself, its projection onto
+    one constraint line, or a corner of two; ``0`` is always feasible. The result is
+    never longer than ``v`` (projection onto a convex set that holds 0).
+    """
+    v = np.asarray(v, dtype=float)
+    b = -np.asarray(limits, dtype=float)  # constraints n_i . x >= b_i, b_i <= 0
+    slack = normals @ v - b
+    if len(b) == 0 or slack.min() >= 0.0:
+        return v
+    cands = [np.zeros(2)]
+    for i in np.flatnonzero(slack < 0.0):
+        cands.append(v - slack[i] * normals[i])
+    for i in range(len(b)):
+        for j in range(i + 1, len(b)):
+            m = np.array([normals[i], normals[j]])
+            if abs(np.linalg.det(m)) > 1e-9:
+                cands.append(np.linalg.solve(m, np.array([b[i], b[j]])))
+    best, best_d = np.zeros(2), float(v @ v)
+    for x in cands[1:]:
+        if np.all(normals @ x - b >= -1e-12):
+            d = float((x - v) @ (x - v))
+            if d < best_d:
+                best, best_d = x, d
+    return best
+
+
+def simplify_path(
+    path: np.ndarray | list[list[float]],
+    segment_clearance,
+    revisit_tol: float,
+    *,
+    cusp_cos: float = -0.5,
+) -> np.ndarray:
+    """``path`` without its loops and cusps, where cutting them keeps clear of obstacles.
+
+    An APF point sequence may go back and forth (``4.0, 4.1, 4.0, 4.1, ...``) or
+    circle back to where it was; a tracker that follows it literally spends its time
+    reversing. Two passes, each accepting a shortcut only if its clearance,
+    ``segment_clearance(a, b)`` (C-space, e.g. :meth:`WorldView.segment_clearance`),
+    is at least that of the stretch it replaces (and >= 0): so the result is never
+    closer to an obstacle than ``path`` is, and stays collision-free if ``path`` is.
+
+    1. loop erasure: from each kept point, jump to the *last* later point within
+       ``revisit_tol`` of it (the loop in between is dropped);
+    2. cusp cutting: drop every vertex where the path turns by more than
+       ``arccos(cusp_cos)`` (default 120 degrees: it doubles back), joining its
+       neighbours directly.
+
+    The first and the last point are always kept.
+    """
+    pts = _clean_path(path)
+    n = len(pts)
+    if n < 3:
+        return pts
+    seg = [float(segment_clearance(pts[i], pts[i + 1])) for i in range(n - 1)]
+    # 1. loop erasure (prefix minima of the segment clearances bound each dropped stretch)
+    keep, clear = [0], []
+    i = 0
+    while i < n - 1:
+        d = np.linalg.norm(pts[i + 2 :] - pts[i], axis=1)
+        nxt, c_nxt = i + 1, seg[i]
+        for j in (i + 2 + np.flatnonzero(d <= revisit_tol))[::-1][:_MAX_LOOP_TRIES]:
+            floor = max(min(seg[i:j]), 0.0)
+            c = float(segment_clearance(pts[i], pts[j]))
+            if c >= floor:
+                nxt, c_nxt = int(j), c
+                break
+        keep.append(nxt)
+        clear.append(c_nxt)
+        i = nxt
+    q = [pts[k] for k in keep]
+    # 2. cusp cutting, repeated until no cusp can be cut
+    changed = True
+    while changed and len(q) > 2:
+        changed = False
+        k = 1
+        while k < len(q) - 1:
+            u, w = q[k] - q[k - 1], q[k + 1] - q[k]
+            nu, nw = float(np.linalg.norm(u)), float(np.linalg.norm(w))
+            if nu > 1e-12 and nw > 1e-12 and float(u @ w) < cusp_cos * nu * nw:
+                c = float(segment_clearance(q[k - 1], q[k + 1]))
+                if c >= max(min(clear[k - 1], clear[k]), 0.0):
+                    del q[k]
+                    del clear[k]
+                    clear[k - 1] = c
+                    changed = True
+                    continue
+            k += 1
+    return _clean_path(np.array(q))
+
+
 class PathTracker:
     """Carrot-following tracker with cross-track correction and a speed profile.
 
@@ -115,6 +254,11 @@ class PathTracker:
         Proportional gain of the final approach (1/s).
     stop_tol:
         Within this distance of the end, at (nearly) zero speed, the tracker commands 0.
+    response_time:
+        Time constant of the velocity drives (s): how long the robot keeps its old
+        velocity after a new command (``models/omni_base.xml``: m / kv = 10 ms).
+    safety_gap:
+        Gap (m) the clearance filter keeps from every obstacle given to :meth:`command`.
     """
 
     def __init__(
@@ -131,6 +275,8 @@ class PathTracker:
         corner_tolerance: float = 0.01,
         stop_gain: float = 3.0,
         stop_tol: float = 0.005,
+        response_time: float = 0.01,
+        safety_gap: float = SAFETY_GAP,
     ) -> None:
         if not (max_speed > 0 and max_accel > 0 and goal_tol > 0 and control_dt > 0):
             raise ValueError("max_speed, max_accel, goal_tol and control_dt must be > 0")
@@ -144,11 +290,21 @@ class PathTracker:
         self.corner_tolerance = float(corner_tolerance)
         self.stop_gain = float(stop_gain)
         self.stop_tol = float(stop_tol)
+        if not (response_time >= 0 and safety_gap >= 0):
+            raise ValueError("response_time and safety_gap must be >= 0")
+        self.response_time = float(response_time)
+        self.safety_gap = float(safety_gap)
         # braking uses a margin below max_accel so the rate limiter never has to cut in
         self.brake_accel = 0.7 * self.max_accel
         self.lateral_accel = 0.7 * self.max_accel
         # speeding up after a corner leaves half the budget to stop the old motion
         self.boost_accel = 0.5 * self.max_accel
+        # clearance filter: travel before braking bites (one period, half a period of
+        # stepwise braking, the drives' lag), and the clearance beyond which it is idle
+        self.brake_delay = 1.5 * self.control_dt + self.response_time
+        self.filter_range = self.safety_gap + self.max_speed * (
+            self.brake_delay + self.max_speed / (2.0 * self.brake_accel)
+        )
         self._command = np.zeros(2)
         self.reset(path)
 
@@ -233,10 +389,14 @@ class PathTracker:
 
     # ---------------------------------------------------------------- geometry
     def _project(self, p: np.ndarray) -> tuple[float, np.ndarray]:
-        """Closest path point to ``p`` ahead of the previous progress: (arc length, point).
+        """Closest path point to ``p`` at or ahead of the previous progress: (arc length, point).
 
         Progress never goes back: a path that crosses or loops on itself (an APF
         sequence circling a small obstacle) would otherwise trap the robot in the loop.
+        The segment the progress is on is searched only from the progress on, so at a
+        cusp (the path reverses onto itself) a robot coming back projects onto the
+        outgoing leg, ahead, rather than onto the already-driven end of the incoming
+        one (which pinned the progress at the cusp and stalled the robot there).
         """
         if len(self._seg_len) == 0:
             return 0.0, self._path[0].copy()
@@ -244,19 +404,17 @@ class PathTracker:
         reach = max(1.0, 4.0 * self.max_speed * self.control_dt)
         lo = int(np.searchsorted(cum, self._progress, side="right")) - 1
         hi = int(np.searchsorted(cum, self._progress + reach, side="left"))
-        lo = max(lo, 0)
+        lo = min(max(lo, 0), len(self._seg_len) - 1)
         hi = min(max(hi, lo + 1), len(self._seg_len))
         a = self._seg_start[lo:hi]
         ab = self._seg_vec[lo:hi]
         length = self._seg_len[lo:hi]
         f = np.clip(np.einsum("ij,ij->i", p - a, ab) / length**2, 0.0, 1.0)
+        f[0] = max(f[0], min((self._progress - cum[lo]) / length[0], 1.0))
         closest = a + f[:, None] * ab
         d2 = np.einsum("ij,ij->i", p - closest, p - closest)
         k = int(np.argmin(d2))
-        s = float(cum[lo + k] + f[k] * length[k])
-        if s < self._progress:  # behind the progress on its own segment: stay there
-            s = self._progress
-            return s, self._point_at(s)
+        s = max(float(cum[lo + k] + f[k] * length[k]), self._progress)
         return s, closest[k]
 
     def _point_at(self, s: float) -> np.ndarray:
@@ -285,6 +443,8 @@ class PathTracker:
         position: np.ndarray | tuple[float, float],
         obstacles: np.ndarray | None = None,
         radius: float = 0.0,
+        *,
+        clearances: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Velocity command (vx, vy) for the robot at ``position``; hold it ``control_dt``.
 
@@ -292,6 +452,20 @@ class PathTracker:
         governor: the speed is capped so that the robot (a disc of ``radius``)
         could still stop before the nearest point in its way, ``v <= sqrt(2 a d)``
         -- a safety net for plans that change under a moving robot.
+
+        ``clearances`` = ``(gaps, normals)``: the gap (m) between the robot disc at
+        ``position`` and each known obstacle, and the unit normals pointing from
+        each obstacle to the robot (the gradient of the gap). They turn on the
+        clearance filter: the command's speed *towards* each obstacle is held to
+        :func:`approach_speed_limit` -- what can still be braked at
+        ``brake_accel`` before ``safety_gap``, counting the control period and the
+        drives' ``response_time`` -- by the nearest velocity that obeys all of them
+        (:func:`limit_approach`); sliding along an obstacle stays free. It is
+        applied to the desired velocity and again after the acceleration limit. A
+        path that passes an obstacle closer than the tracking error (a razor-thin
+        plan) is so driven with the robot kept ``safety_gap`` off the obstacle
+        instead of cutting into it; each gap is convex along a straight move, so the
+        linear prediction is conservative.
         """
         p = np.asarray(position, dtype=float).reshape(2)
         s, closest = self._project(p)
@@ -327,11 +501,33 @@ class PathTracker:
                 cap = math.sqrt(2.0 * self.max_accel * max(free - GOVERNOR_MARGIN, 0.0))
                 if norm > cap:
                     desired *= cap / norm
+        near = self._near(clearances)
+        if near is not None:
+            desired = limit_approach(desired, *near)
 
         delta = desired - self._command
         max_delta = self.max_accel * self.control_dt
         dn = float(np.linalg.norm(delta))
         if dn > max_delta:
             delta *= max_delta / dn
-        self._command = self._command + delta
+        command = self._command + delta
+        if near is not None:
+            command = limit_approach(command, *near)
+        self._command = command
         return self._command.copy()
+
+    def _near(
+        self, clearances: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """(normals, approach-speed limits) of the obstacles close enough to matter."""
+        if clearances is None:
+            return None
+        gaps = np.asarray(clearances[0], dtype=float).reshape(-1)
+        normals = np.asarray(clearances[1], dtype=float).reshape(-1, 2)
+        close = gaps < self.filter_range
+        if not close.any():
+            return None
+        limits = approach_speed_limit(
+            gaps[close], self.safety_gap, self.brake_accel, self.brake_delay
+        )
+        return normals[close], limits

@@ -13,6 +13,20 @@ and tracks the planned path with :class:`~apf_mujoco.sim.controller.PathTracker`
   within ``goal_tol`` of the current target position (success);
 * at ``case.time_limit`` simulated seconds the episode ends with ``reason="timeout"``.
 
+Two safeguards sit between the plan and the drives (both on by default):
+
+* a one-shot plan is driven without the loops and cusps of its APF sequence
+  (:func:`~apf_mujoco.sim.controller.simplify_path`): a shortcut is taken only where
+  it is at least as clear in the case's C-space
+  (:meth:`~apf_mujoco.planning.world.WorldView.segment_clearance`) as the stretch it
+  replaces, so the driven path stays collision-free; ``max_deviation_from_plan``
+  is measured against this path;
+* the tracker's clearance filter keeps the robot ``SAFETY_GAP`` off every obstacle of
+  the map the case gives it (``known``: all, moving ones where they are now;
+  ``partial``: walls and static obstacles; ``unknown``: none -- the rangefinder speed
+  governor of replanning episodes remains), so a razor-thin plan is not driven into
+  contact by the tracking error.
+
 A one-shot plan that fails ends the episode before any simulation, with the planner's
 reason (a replanning episode drives on: the next control step replans).
 
@@ -45,7 +59,7 @@ import numpy as np
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.perception import Scan
 from apf_mujoco.planning.scenario import Case, Scenario
-from apf_mujoco.sim.controller import PathTracker, polyline_distance
+from apf_mujoco.sim.controller import PathTracker, polyline_distance, simplify_path
 from apf_mujoco.sim.scene import Scene, build_scene
 
 if TYPE_CHECKING:
@@ -172,6 +186,29 @@ def _drive_path(plan_path: np.ndarray, start: np.ndarray) -> np.ndarray:
     if len(path) == 0 or np.linalg.norm(path[0] - start) > 1e-9:
         path = np.vstack([start, path])
     return path
+
+
+def _simplified(path: np.ndarray, scenario: Scenario, case: Case) -> np.ndarray:
+    """``path`` without the loops and cusps an APF sequence leaves (back and forth
+    between two points, circling back), cut only where the shortcut is at least as
+    clear in the case's a-priori C-space as what it replaces (:func:`simplify_path`)."""
+    from apf_mujoco.planning.world import WorldView  # lazy: the planner is heavy
+
+    world = WorldView.for_case(scenario, case)
+    return simplify_path(path, world.segment_clearance, 0.5 * scenario.params.step)
+
+
+def _filter_rows(scene: Scene, knowledge: str) -> np.ndarray:
+    """Rows of ``scene.obstacle_geom_ids`` the tracker's clearance filter may use: what
+    the robot knows of the map (``known``: everything, moving obstacles where they are
+    now; ``partial``: walls and static obstacles; ``unknown``: nothing)."""
+    ids = scene.obstacle_geom_ids
+    if knowledge == "known":
+        return np.arange(len(ids))
+    if knowledge == "partial":
+        mapped = np.concatenate([scene.wall_geom_ids, scene.static_obstacle_geom_ids])
+        return np.flatnonzero(np.isin(ids, mapped))
+    return np.zeros(0, dtype=int)
 
 
 def needs_replanning(scenario: Scenario, case: Case) -> bool:
@@ -355,6 +392,8 @@ class _ClosedLoop:
         hook: ControlHook | None,
         observer: Observer | None,
         record_rangefinders: bool,
+        clearance_filter: bool = True,
+        cut_loops: bool = True,
     ) -> None:
         control_dt = substeps * physics_dt
         self.case, self.scene, self.plan = case, scene, plan
@@ -366,12 +405,19 @@ class _ClosedLoop:
         self.plan_time_ms = float(plan.plan_time_ms)
         self.n_plans = 1
         planned = np.asarray(plan.path, dtype=float).reshape(-1, 2)
+        drive = _drive_path(planned, np.array(case.start, dtype=float))
+        if cut_loops and not governed:  # a one-shot plan in the case's own map
+            drive = _simplified(drive, scenario, case)
         self.tracker = PathTracker(
-            _drive_path(planned, np.array(case.start, dtype=float)),
+            drive,
             scenario.robot.max_speed,
             max_accel,
             goal_tol,
             control_dt=control_dt,
+            response_time=scene.drive_time_constant,
+        )
+        self.filter_rows = (
+            _filter_rows(scene, case.knowledge) if clearance_filter else np.zeros(0, dtype=int)
         )
         vmax_obstacles = max((m.motion.speed for m in scenario.moving_obstacles), default=0.0)
         self.dense_below = (
@@ -388,7 +434,7 @@ class _ClosedLoop:
         self.driven: list[list[float]] = [_points(scene.robot_xy())[0]]
         #: (index into driven where a path took over, that path): deviation is measured
         #: against the path that was being followed when each position was driven.
-        self.followed: list[tuple[int, np.ndarray]] = [(0, planned)]
+        self.followed: list[tuple[int, np.ndarray]] = [(0, self.tracker.path)]
         self.clear_now = scene.min_clearance()  # the clearance at the current state
         self.min_clear = self.clear_now
         self.steps = 0
@@ -429,10 +475,15 @@ class _ClosedLoop:
             self._consult_hook(self.hook, pos)
         if self.rf_log is not None:
             self.rf_log.append(scene.rangefinder_distances().tolist())
+        clearances = None
+        if len(self.filter_rows):
+            gaps, normals = scene.obstacle_gaps(pos)
+            clearances = (gaps[self.filter_rows], normals[self.filter_rows])
         if self.governed:
-            cmd = self.tracker.command(pos, scene.rangefinder_hits(), scene.robot_radius)
+            hits = scene.rangefinder_hits()
+            cmd = self.tracker.command(pos, hits, scene.robot_radius, clearances=clearances)
         else:
-            cmd = self.tracker.command(pos)
+            cmd = self.tracker.command(pos, clearances=clearances)
         scene.set_command(*cmd)
         self._physics_steps(dense=self.clear_now < self.dense_below)
         self.n_control += 1
@@ -546,6 +597,8 @@ def run_episode(
     replan: bool | None = None,
     seed: int = 0,
     observer: Observer | None = None,
+    clearance_filter: bool = True,
+    cut_loops: bool = True,
 ) -> EpisodeResult:
     """Plan ``case`` with ``planner`` and drive the plan in MuJoCo until it ends.
 
@@ -561,6 +614,14 @@ def run_episode(
     ``plan`` nor ``control_hook`` is given; either way it turns on the tracker's
     speed governor (rangefinder hits). ``observer(scene, plan)`` is called once at
     the start and after every physics step (videos use it).
+
+    ``clearance_filter``: the tracker holds the robot's speed towards every obstacle
+    of the map the case gives it (``known``: all, ``partial``: the static ones) to
+    what it can brake ``SAFETY_GAP`` short of it, so that a plan that grazes an
+    obstacle more closely than the tracking error is still driven without contact.
+    ``cut_loops``: a one-shot plan is driven without the loops and cusps of its APF
+    sequence, where the shortcut is at least as clear (:func:`simplify_path`).
+    Both are on by default; switch them off only to measure the tracker without them.
     """
     substeps = _substeps_per_control(physics_dt, control_hz, goal_tol)
     governed = needs_replanning(scenario, case) if replan is None else replan
@@ -590,6 +651,8 @@ def run_episode(
         hook=replan_hook if replan_hook is not None else control_hook,
         observer=observer,
         record_rangefinders=record_rangefinders,
+        clearance_filter=clearance_filter,
+        cut_loops=cut_loops,
     )
     loop.run()
     return loop.result(fields, wall0, replan_hook)

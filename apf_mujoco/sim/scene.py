@@ -16,7 +16,9 @@
   customised (disc radius, actuator ctrlrange, a ring of ``sensing.rays``
   rangefinders with ``cutoff = sensing.range``) and attached with
   :meth:`mujoco.MjSpec.attach` under the prefix ``robot/`` at ``case.start``;
-* cameras ``top_down`` (orthographic, covers the whole world) and ``robot/tracking``
+* cameras ``top_down`` (orthographic, covers the whole world at any size: its
+  height in metres is set on the compiled model, as the compiler takes fovy for
+  degrees and rejects 180 or more) and ``robot/tracking``
   (follows the robot), two lights, and an offscreen buffer of at least 1280x960.
 
 Stepping uses the split :func:`mujoco.mj_step2` + :func:`mujoco.mj_step1` cycle, so that
@@ -50,6 +52,7 @@ __all__ = [
     "WALL_THICKNESS",
     "Scene",
     "build_scene",
+    "top_down_height",
 ]
 
 
@@ -88,6 +91,8 @@ OFFSCREEN_SIZE = (1280, 960)
 #: Radius of the target marker (visual only).
 TARGET_MARKER_RADIUS = 0.25
 
+#: The compiler's limit on a camera's fovy is "< 180"; the spec stays below it.
+_SPEC_FOVY_MAX = 179.0
 _COLLIDE = 1  # contype/conaffinity bit shared by the robot, obstacles and walls
 _DIST_ONLY = 1 << int(mujoco.mjtRayDataField.mjRAYDATA_DIST)
 
@@ -214,16 +219,26 @@ def _add_visuals(spec: mujoco.MjSpec, width: float, height: float) -> None:
         castshadow=False,
     )
     # Orthographic top-down view: identity orientation looks along -z with image x = world
-    # x and image y = world y; fovy is the visible height in metres.
-    aspect = OFFSCREEN_SIZE[0] / OFFSCREEN_SIZE[1]
-    margin = 2.0 * WALL_THICKNESS + 0.4
+    # x and image y = world y; fovy is the visible height in metres. The compiler rejects
+    # any fovy >= 180 (it checks degrees, whatever the projection), so the spec holds a
+    # capped placeholder and build_scene writes the real height into the compiled model.
     spec.worldbody.add_camera(
         name="top_down",
         pos=[cx, cy, max(width, height) + 5.0],
         quat=[1.0, 0.0, 0.0, 0.0],
         proj=mujoco.mjtProjection.mjPROJ_ORTHOGRAPHIC,
-        fovy=max(height + margin, (width + margin) / aspect),
+        fovy=min(top_down_height(width, height), _SPEC_FOVY_MAX),
     )
+
+
+def top_down_height(width: float, height: float, aspect: float | None = None) -> float:
+    """Visible height (m) of the orthographic ``top_down`` camera: the world, its border
+    walls and a margin fit both ways at image ``aspect`` (width / height; default
+    the offscreen buffer's)."""
+    if aspect is None:
+        aspect = OFFSCREEN_SIZE[0] / OFFSCREEN_SIZE[1]
+    margin = 2.0 * WALL_THICKNESS + 0.4
+    return max(height + margin, (width + margin) / aspect)
 
 
 def _build_spec(scenario: Scenario, case: Case, robot_xml: Path, timestep: float) -> mujoco.MjSpec:
@@ -550,27 +565,61 @@ class Scene:
                 out.append(pair)
         return out
 
-    def obstacle_clearances(self) -> np.ndarray:
+    def obstacle_clearances(self, xy: np.ndarray | None = None) -> np.ndarray:
         """Signed planar gap (m) between the robot disc and each geom of ``obstacle_geom_ids``.
 
         Computed analytically in the x-y plane from MuJoCo's current geom poses (so
         moving obstacles count where they are now): the signed distance from the robot
-        centre to each rotated rectangle (boxes) or disc (cylinders), minus the robot
-        radius. Negative means overlap.
+        centre (or ``xy``) to each rotated rectangle (boxes) or disc (cylinders), minus
+        the robot radius. Negative means overlap.
         """
+        q, _ = self._local(xy)
+        return self._gap(q)
+
+    def obstacle_gaps(self, xy: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`obstacle_clearances` and, per geom, the unit normal (n, 2) pointing from
+        the geom to the robot: the direction in which that gap grows fastest (its gradient).
+        """
+        q, local = self._local(xy)
+        sign = np.where(local >= 0.0, 1.0, -1.0)
+        out = np.maximum(q, 0.0)
+        outside = np.sqrt(np.sum(out**2, axis=1))
+        # gradient in the geom frame: towards the nearest point outside, else the
+        # axis of the nearest face inside (a cylinder is a point rounded by its radius)
+        grad = np.where(
+            (outside > 1e-12)[:, None],
+            sign * out / np.maximum(outside, 1e-12)[:, None],
+            sign * (np.arange(2)[None, :] == np.argmax(q, axis=1)[:, None]),
+        )
+        axes = self._clearance_arrays[1]
+        return self._gap(q), np.einsum("nij,nj->ni", axes, grad)
+
+    def _local(self, xy: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Per geom: ``|local| - half size`` and the robot centre (or ``xy``) in its frame."""
         d = self.data
         ids = self.obstacle_geom_ids
-        centre, axes, half, rounding = self._clearance_arrays
+        centre, axes, half, _ = self._clearance_arrays
         moving = self._moving_rows
         if len(moving):
             centre[moving] = d.geom_xpos[ids[moving], :2]
             axes[moving] = d.geom_xmat[ids[moving]].reshape(-1, 3, 3)[:, :2, :2]
-        rel = self.robot_xy() - centre
+        rel = (self.robot_xy() if xy is None else np.asarray(xy, dtype=float)) - centre
         # rel in each geom's frame: local_j = sum_i R_ij rel_i (R's columns = geom axes)
-        q = np.abs(np.einsum("nij,ni->nj", axes, rel)) - half
+        local = np.einsum("nij,ni->nj", axes, rel)
+        return np.abs(local) - half, local
+
+    def _gap(self, q: np.ndarray) -> np.ndarray:
         outside = np.sqrt(np.sum(np.maximum(q, 0.0) ** 2, axis=1))
         inside = np.minimum(np.max(q, axis=1), 0.0)
-        return outside + inside - rounding - self.robot_radius
+        return outside + inside - self._clearance_arrays[3] - self.robot_radius
+
+    @property
+    def drive_time_constant(self) -> float:
+        """Response time (s) of the x velocity drive: robot mass / kv (first order)."""
+        m = self.model
+        kv = float(m.actuator_gainprm[self.actuator_x, 0])
+        mass = float(m.body_subtreemass[self.robot_body_id])
+        return mass / kv if kv > 0 else 0.0
 
     def min_clearance(self) -> float:
         """Smallest gap (m) between the robot disc and any wall or obstacle; < 0 overlaps."""
@@ -593,6 +642,9 @@ def build_scene(
     path = Path(robot_xml) if robot_xml is not None else DEFAULT_ROBOT_XML
     spec = _build_spec(scenario, case, path, timestep)
     model = spec.compile()
+    # the real view height (a 179.2 m world or larger needs fovy >= 180 m: model only)
+    top = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top_down")
+    model.cam_fovy[top] = top_down_height(*scenario.world_size)
     data = mujoco.MjData(model)
 
     def rid(obj: mujoco.mjtObj, name: str) -> int:

@@ -1,0 +1,328 @@
+"""Output rules of `apf-mujoco`: no output is an input or another output, case names
+are made safe in paths, everything is checked before the first case, special
+files are refused, a full disk is one clear error, and outputs are all or none.
+
+Signals are in test_signals.py; the formats, sizes and frame rates checked up
+front in test_cli_options.py (``FAILS_EARLY``).
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import scenario_path
+
+from apf_mujoco import cli
+from apf_mujoco.output import (
+    OutputError,
+    WriteError,
+    atomic_path,
+    safe_name,
+    staged,
+    write_json,
+)
+
+
+def _disk_full(*args, **kwargs):
+    """A stand-in for a writer on a full disk."""
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+# A small world: every case is a short drive (a second or two simulated).
+SMALL = {
+    "format": 1,
+    "name": "small",
+    "world": {"size": [8.0, 6.0]},
+    "obstacles": [{"type": "box", "center": [4.0, 2.0], "size": [0.6, 1.6]}],
+    "cases": [
+        {"name": "still", "start": [1.0, 4.5], "goal": [2.5, 4.5], "time_limit": 20.0},
+        {
+            "name": "moving",
+            "start": [1.0, 5.0],
+            "goal": [2.5, 5.0],
+            "target_motion": {"path": [[2.5, 5.0], [3.0, 5.0]], "speed": 0.1, "loop": False},
+            "time_limit": 20.0,
+        },
+        {"name": "../escaped", "start": [1.0, 4.5], "goal": [2.5, 4.5], "time_limit": 20.0},
+        {"name": "a/b", "start": [1.0, 4.5], "goal": [2.5, 4.5], "time_limit": 20.0},
+        {"name": "a_b", "start": [1.0, 4.5], "goal": [2.5, 4.5], "time_limit": 20.0},
+    ],
+}
+
+
+@pytest.fixture
+def work(tmp_path, monkeypatch):
+    """A folder (the working directory) holding the scenarios; the files by name."""
+    monkeypatch.chdir(tmp_path)
+    text = scenario_path("traps").read_text()
+    (tmp_path / "same.yaml").write_text(text)
+    (tmp_path / "same.json").write_text(json.dumps(yaml.safe_load(text)))
+    (tmp_path / "small.yaml").write_text(yaml.safe_dump(SMALL))
+    return tmp_path
+
+
+def _files(folder: Path) -> dict[str, bytes | str]:
+    """Every entry under ``folder`` (hidden ones too): its bytes, or what a link points to."""
+    out: dict[str, bytes | str] = {}
+    for p in sorted(folder.rglob("*")):
+        name = str(p.relative_to(folder))
+        if p.is_symlink():
+            out[name] = f"-> {os.readlink(p)}"
+        elif p.is_file():
+            out[name] = p.read_bytes()
+        elif not p.is_dir():
+            out[name] = "special"
+    return out
+
+
+def _fails(argv, capsys, needle: str) -> str:
+    code = cli.main(argv)
+    captured = capsys.readouterr()
+    err = captured.err
+    assert code == 2, (code, err)
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("error: ") and needle in err, err
+    return captured.out
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Planning and driving raise: a command line that passes its checks would fail."""
+
+    def tripwire(*args, **kwargs):
+        raise AssertionError("work started")
+
+    monkeypatch.setattr(cli, "plan_results", tripwire)
+    monkeypatch.setattr(cli, "drive_cases", tripwire)
+
+
+# ------------------------------------------------------ an output is never an input
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["plan", "same.json", "--json", "same.json"], "is the scenario input 'same.json'"),
+        (["plan", "same.json", "--json", "link.json"], "'link.json' is the scenario input"),
+        (["run", "same.json", "--json", "./x/../same.json"], "is the scenario input"),
+        (["plan", "same.yaml", "--json", "same.yaml"], "unsupported extension '.yaml'"),
+        (["plan", "same.yaml", "--plot", "same.yaml"], "unsupported extension '.yaml'"),
+        (["plan", "same.yaml", "--plot", "a.json", "--json", "a.json"], "--plot path 'a.json'"),
+        (["plan", "same.yaml", "--plot", "a.png", "--json", "a.png"], "--json path 'a.png'"),
+        (["run", "same.yaml", "--video", "same.yaml"], "unsupported extension '.yaml'"),
+        (["run", "same.yaml", "--video", "vid"], "'vid' has no file extension"),
+        (["run", "same.yaml", "--video", "x.out"], "unsupported extension '.out'"),
+    ],
+)
+def test_an_output_is_never_an_input(argv, needle, work, capsys, no_work):
+    (work / "link.json").symlink_to("same.json")
+    before = _files(work)
+    _fails(argv, capsys, needle)
+    assert _files(work) == before
+
+
+def test_two_videos_never_share_a_file(work, capsys, no_work):
+    """'a/b' and 'a_b' are both 'a_b' in a file name: refused before any work."""
+    before = _files(work)
+    argv = ["run", "small.yaml", "--case", "a/b", "--case", "a_b", "--video", "v_{case}.mp4"]
+    _fails(argv, capsys, "cases 'a/b' and 'a_b' would both be recorded to 'v_a_b.mp4'")
+    argv = ["run", "small.yaml", "--case", "a/b", "--case", "a_b", "--video", "v.mp4"]
+    _fails(argv, capsys, "would both be recorded to 'v_a_b.mp4'")
+    assert _files(work) == before
+
+
+# ------------------------------------------------------------ case names in paths
+
+
+@pytest.mark.parametrize(
+    ("name", "safe"),
+    [
+        ("c1", "c1"),
+        ("u-trap.v2", "u-trap.v2"),
+        ("../escaped", "___escaped"),
+        ("a/b", "a_b"),
+        ("..", "__"),
+        (".hidden", "_hidden"),
+        ("", "_"),
+        ("sp ace/é", "sp_ace__"),
+        ("/abs", "_abs"),
+    ],
+)
+def test_safe_name(name, safe):
+    assert safe_name(name) == safe
+
+
+def test_case_names_never_leave_the_video_folder(work, monkeypatch, capsys):
+    """A real run of a case named '../escaped': its video lands inside vids/."""
+    argv = ["run", "small.yaml", "--case", "../escaped", "--video", "vids/{case}.mp4"]
+    argv += ["--width", "64", "--height", "48", "--fps", "5"]
+    before = _files(work)
+    assert cli.main(argv) == 0
+    assert "video written to vids/___escaped.mp4" in capsys.readouterr().out
+    after = _files(work)
+    assert sorted(set(after) - set(before)) == ["vids/___escaped.mp4"]
+    assert after["vids/___escaped.mp4"][4:8] == b"ftyp"  # an MP4
+
+
+def test_several_cases_get_safe_suffixes(work, monkeypatch):
+    recorded = {}
+
+    def fake_drive(scenario, cases, args, videos):
+        recorded.update(videos)
+        raise KeyboardInterrupt  # stop here: the paths are what is tested
+
+    monkeypatch.setattr(cli, "drive_cases", fake_drive)
+    argv = ["run", "small.yaml", "--case", "still", "--case", "../escaped", "--video", "d/v.mp4"]
+    assert cli.main(argv) == 130
+    assert recorded == {"still": "d/v_still.mp4", "../escaped": "d/v____escaped.mp4"}
+    assert not (work / "d").exists()
+
+
+# ------------------------------------------------- every check before the first case
+
+
+def test_a_planner_that_cannot_replan_fails_before_the_first_case(work, capsys, no_work):
+    """A static case first, then one with a moving target: nothing is driven nor written."""
+    before = _files(work)
+    argv = ["run", "small.yaml", "--case", "still", "--case", "moving"]
+    argv += ["--planner", "bidirectional-apf-rs", "--video", "v_{case}.mp4"]
+    _fails(argv, capsys, "case 'moving' replans every step")
+    assert _files(work) == before
+
+
+# ------------------------------------------------------------- links, FIFOs, devices
+
+
+def test_fifos_devices_and_folders_are_refused(work, capsys, no_work):
+    os.mkfifo(work / "pipe.json")
+    (work / "to_pipe.json").symlink_to("pipe.json")
+    (work / "null.json").symlink_to(os.devnull)
+    (work / "dir.json").mkdir()
+    before = _files(work)
+    for name, needle in [
+        ("pipe.json", "'pipe.json' is a FIFO (named pipe), not a regular file"),
+        ("to_pipe.json", "'to_pipe.json' is a FIFO"),
+        ("null.json", "'null.json' is a device, not a regular file"),
+        ("dir.json", "'dir.json' is a directory"),
+    ]:
+        _fails(["plan", "same.yaml", "--json", name], capsys, needle)
+    assert _files(work) == before
+
+
+def test_a_symlink_output_is_written_through(work, capsys):
+    (work / "real").mkdir()
+    (work / "real" / "r.json").write_text("old")
+    (work / "r.json").symlink_to("real/r.json")
+    (work / "new.json").symlink_to("real/new.json")  # dangling: its target is made
+    argv = ["plan", "same.yaml", "--case", "vertex", "--json", "r.json"]
+    assert cli.main(argv) == 0
+    assert cli.main([*argv[:-1], "new.json"]) == 0
+    for link in ("r.json", "new.json"):
+        assert (work / link).is_symlink()
+        assert json.loads((work / link).read_text())[0]["case"] == "vertex"
+    assert sorted(p.name for p in (work / "real").iterdir()) == ["new.json", "r.json"]
+
+
+# --------------------------------------------------------------------- a full disk
+
+
+def test_video_on_a_full_disk_is_an_error_not_a_file(work, monkeypatch, capsys):
+    """ffmpeg itself writes to /dev/full ("No space left on device"): its failure is
+    seen, nothing is committed and no temporary file is left."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full")
+    from apf_mujoco.sim import render
+
+    command = render.VideoWriter._command
+
+    def to_dev_full(self, width, height):
+        return [*command(self, width, height)[:-1], "/dev/full"]
+
+    monkeypatch.setattr(render.VideoWriter, "_command", to_dev_full)
+    (work / "v.mp4").write_bytes(b"old video")
+    before = _files(work)
+    argv = ["run", "small.yaml", "--case", "still", "--video", "v.mp4", "--json", "r.json"]
+    out = _fails([*argv, "--width", "64", "--height", "48"], capsys, "--video path 'v.mp4'")
+    assert "video written" not in out
+    assert _files(work) == before  # the old video kept, no JSON, no temporary file
+
+
+def test_video_writer_checks_ffmpeg_status(tmp_path, monkeypatch):
+    """An ffmpeg that fails at the end ("Error writing trailer") is a WriteError."""
+    import sys
+
+    import numpy as np
+
+    from apf_mujoco.sim import render
+
+    fake = (
+        "import sys; sys.stdin.buffer.read(); "
+        "sys.stderr.write('[out#0/mp4 @ 0x1] Error writing trailer: No space left on device\\n'); "
+        "sys.exit(228)"
+    )
+    monkeypatch.setattr(render.VideoWriter, "_command", lambda *a: [sys.executable, "-c", fake])
+    with (
+        pytest.raises(WriteError, match="ffmpeg failed: No space left on device") as e,
+        render.VideoWriter(tmp_path / "v.mp4", fps=5) as vw,
+    ):
+        vw.append(np.zeros((48, 64, 3), np.uint8))
+    assert str(e.value).startswith("--video path ")
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("what", ["json", "plot"])
+def test_json_and_plot_on_a_full_disk(what, work, monkeypatch, capsys):
+    (work / "r.json").write_text("old")
+    if what == "json":
+        monkeypatch.setattr(Path, "write_text", _disk_full)
+    else:
+        from matplotlib.figure import Figure
+
+        monkeypatch.setattr(Figure, "savefig", _disk_full)
+    before = _files(work)
+    argv = ["plan", "same.yaml", "--case", "vertex", "--json", "r.json", "--plot", "p.png"]
+    out = _fails(argv, capsys, "cannot write: No space left on device")
+    assert "written" not in out
+    assert _files(work) == before  # all outputs or none: no plot without its JSON
+
+
+def test_reproduce_on_a_full_disk(tmp_path, monkeypatch, capsys):
+    """The results folder is written, then the disk is full: the old folder stays."""
+    from apf_mujoco.bench import reproduce
+
+    def no_work_then_write(out_dir, **kwargs):  # the writing part of reproduce()
+        with reproduce._replacing(reproduce._check_out_dir(out_dir), out_dir) as tmp:
+            (tmp / "fig13_paths.png").write_bytes(b"a figure")
+            monkeypatch.setattr(Path, "write_text", _disk_full)
+            write_json(tmp / "results.json", {}, "results.json")
+        raise AssertionError("not reached")
+
+    monkeypatch.setattr(reproduce, "reproduce", no_work_then_write)
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "results.json").write_bytes(b"{}")
+    before = _files(tmp_path)
+    assert cli.main(["reproduce", "--out", str(out), "--fast", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert err == f"error: output folder '{out}': cannot write: No space left on device\n"
+    assert _files(tmp_path) == before  # no temporary folder
+
+
+def test_staged_outputs_are_all_or_none(tmp_path):
+    (tmp_path / "a.json").write_text("old a")
+    with pytest.raises(OutputError, match=r"c\.json'.*cannot write: No space"), staged():
+        write_json(tmp_path / "a.json", [1])
+        write_json(tmp_path / "new" / "b.json", [2])
+        with atomic_path(tmp_path / "c.json", "--json") as tmp:
+            _disk_full(tmp)
+    assert _files(tmp_path) == {"a.json": b"old a"}  # nor the folder made for b.json
+    with staged():
+        write_json(tmp_path / "a.json", [1])
+        assert (tmp_path / "a.json").read_text() == "old a"  # not before the end
+    assert json.loads((tmp_path / "a.json").read_text()) == [1]
