@@ -173,6 +173,9 @@ def print_table(rows: list[dict], columns=PLAN_COLUMNS, noun="goal", stream=None
 
 def _check_options(args: argparse.Namespace) -> None:
     """Formats (by extension) and extras of the outputs asked for; nothing is loaded yet."""
+    for flag in ("json", "plot", "video"):
+        if getattr(args, flag, None) == "":
+            raise UsageError(f"--{flag}: empty path")
     if args.json:
         output_format(args.json, JSON_FORMATS, "--json")
     if args.plot:
@@ -283,10 +286,13 @@ def _video_paths(template: str, cases) -> dict[str, str]:
     for c in cases:
         path = _video_path(template, c.name, len(cases))
         if path in by_path:
+            # only file-safe names can collide: the cases' own names are distinct, and
+            # '{case}' or the '_<case>' suffix puts each into its path
             raise UsageError(
                 f"--video {template!r}: cases {by_path[path]!r} and {c.name!r} would both be "
-                f"recorded to {path!r} (case names are made file-safe); put '{{case}}' in the "
-                "path or rename a case"
+                f"recorded to {path!r}: both names are {safe_name(c.name)!r} once made "
+                "file-safe (characters outside A-Z a-z 0-9 . _ - become '_'); rename one "
+                "of the cases"
             )
         by_path[path] = c.name
         videos[c.name] = path

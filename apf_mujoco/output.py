@@ -59,8 +59,10 @@ __all__ = [
     "register_temp",
     "remove_temps",
     "safe_name",
+    "signals_deferred",
     "signals_raise",
     "staged",
+    "temp_stem",
     "write_json",
 ]
 
@@ -174,6 +176,9 @@ def signals_raise(signums: tuple[int, ...] = SIGNALS) -> Iterator[None]:
     def handler(signum: int, frame: object) -> None:
         for s in previous:
             signal.signal(s, signal.SIG_IGN)
+        if _DEFER_DEPTH:  # inside signals_deferred(): raised when it ends
+            _DEFERRED.append(signum)
+            return
         raise Interrupted(signum)
 
     for s in signums:
@@ -190,6 +195,32 @@ def signals_raise(signums: tuple[int, ...] = SIGNALS) -> Iterator[None]:
     finally:
         for s, h in previous.items():
             signal.signal(s, h if h is not None else signal.SIG_DFL)
+
+
+#: Depth of :func:`signals_deferred` blocks, and the signal that arrived in one.
+_DEFER_DEPTH = 0
+_DEFERRED: list[int] = []
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Hold an interruption back until the block ends.
+
+    For the few steps that make something :func:`remove_temps` or a ``with``
+    must know of -- a temporary file and its registration, a child process and
+    its handle -- so that :class:`Interrupted` cannot be raised between the two
+    and leave the file or the process behind. (Blocking the signal itself would
+    not do: Python runs its handler at a later bytecode, possibly inside.)"""
+    global _DEFER_DEPTH
+    _DEFER_DEPTH += 1
+    try:
+        yield
+    finally:
+        _DEFER_DEPTH -= 1
+        if _DEFER_DEPTH == 0 and _DEFERRED:
+            signum = _DEFERRED[0]
+            _DEFERRED.clear()
+            raise Interrupted(signum)
 
 
 _SAFE = re.compile(r"[^A-Za-z0-9._-]")
@@ -240,12 +271,31 @@ def _resolved(path: str | os.PathLike) -> Path:
 def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
     """Fail early (before any work) if ``path`` cannot be written; return ``path``.
 
-    A symlink is checked (and later written) through to its target.
+    A symlink is checked (and later written) through to its target, but the
+    folders of a link's target are never made: a link (the path itself or a
+    folder on it) into a folder that does not exist is an :class:`OutputError`.
+    An empty path, and any :class:`OSError` while looking (a name too long, say),
+    is an :class:`OutputError` naming ``what`` and the reason.
     """
+    if not os.fspath(path):
+        raise OutputError(f"{what}: empty path")
     p = Path(path)
+    try:
+        _check_writable(p, what)
+    except OSError as e:
+        raise OutputError(f"{what} path {str(p)!r}: {_reason(e)}") from None
+    except ValueError as e:  # a NUL in the name
+        if isinstance(e, OutputError):
+            raise
+        raise OutputError(f"{what} path {str(p)!r}: not a valid file name ({e})") from None
+    return p
+
+
+def _check_writable(p: Path, what: str) -> None:
     target = _resolved(p)
     if target.is_symlink():  # realpath stopped at a loop
         raise OutputError(f"{what} path {str(p)!r} is a loop of symbolic links")
+    _check_links(p, target, what)
     if target.is_dir():
         raise OutputError(f"{what} path {str(p)!r} is a directory; give a file name")
     if target.exists() and not target.is_file():
@@ -265,7 +315,27 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
             pass
     except OSError as e:
         raise OutputError(f"{what} path {str(p)!r} is not writable: {e.strerror}") from None
-    return p
+
+
+def _check_links(p: Path, target: Path, what: str) -> None:
+    """No folder is ever made at the far end of a symbolic link: refuse ``p`` when it
+    is a link whose target's folder is missing, or when a folder on its way is a
+    link to nowhere."""
+    given = Path(os.path.abspath(p))
+    if given.is_symlink() and not target.parent.exists():
+        raise OutputError(
+            f"{what} path {str(p)!r} is a symbolic link to {str(target)!r}, whose folder "
+            "does not exist (the folders of a link's target are never made)"
+        )
+    for folder in given.parents:
+        if os.path.lexists(folder):
+            if folder.is_symlink() and not folder.exists():
+                raise OutputError(
+                    f"{what} path {str(p)!r}: its folder {str(folder)!r} is a symbolic link "
+                    f"to the missing {os.readlink(folder)!r} (the folders of a link's "
+                    "target are never made)"
+                )
+            return
 
 
 def _kind(path: Path) -> str:
@@ -337,15 +407,18 @@ class AtomicFile:
         p = check_writable(path, what)
         target = _resolved(p)
         made = [d for d in (target.parent, *target.parent.parents) if not d.exists()]
-        try:
-            target.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(
-                prefix=f".{target.name}.", suffix=target.suffix or ".tmp", dir=target.parent
-            )
-        except OSError as e:
-            _rmdirs(made)
-            raise WriteError(what, p, _reason(e)) from None
-        register_temp(tmp)
+        with signals_deferred():  # the file is registered before a signal can act
+            try:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                fd, tmp = tempfile.mkstemp(
+                    prefix=f".{temp_stem(target.name)}.",
+                    suffix=_temp_suffix(target),
+                    dir=target.parent,
+                )
+            except OSError as e:
+                _rmdirs(made)
+                raise WriteError(what, p, _reason(e)) from None
+            register_temp(tmp)
         os.close(fd)
         self.path = p
         self.what = what
@@ -386,6 +459,22 @@ class AtomicFile:
         forget_temp(self.tmp)
         _rmdirs(self._made)
         self._made = []
+
+
+#: Longest part of an output's name in the name of its temporary file or folder
+#: (a name near the file system's limit of 255 must leave room for the rest).
+TEMP_STEM = 40
+
+
+def temp_stem(name: str) -> str:
+    """``name`` cut to :data:`TEMP_STEM` characters, to begin a temporary file's name."""
+    return name[:TEMP_STEM]
+
+
+def _temp_suffix(target: Path) -> str:
+    """The output's extension (some writers pick the format by it), when short."""
+    suffix = target.suffix
+    return suffix if suffix and len(suffix) <= 16 else ".tmp"
 
 
 def _rmdirs(folders: list[Path]) -> None:

@@ -90,7 +90,13 @@ def workdir(tmp_path_factory):
     (d / "vertex.mp4").write_text(text)
     (d / "link.json").symlink_to("scn.json")
     os.link(d / "scn.json", d / "hard.json")
+    (d / "far.json").symlink_to(d / "missing" / "dir" / "x.json")  # into a missing folder
+    (d / "nowhere").symlink_to(d / "missing" / "dir")
     return d
+
+
+#: A file name longer than any file system allows (255 bytes).
+LONG = "a" * 300
 
 
 T = "traps.yaml"
@@ -136,6 +142,24 @@ FAILS_EARLY = [
     (["plan", T, "--json", "/proc/forbidden/r.json"], "--json"),
     (["plan", T, "--json", "."], "no file extension"),
     (["run", T, "--video", "/proc/nope/v.mp4"], "--video"),
+    # empty and overlong paths: one line naming the option, never a traceback
+    (["plan", T, "--json", ""], "--json: empty path"),
+    (["plan", T, "--plot", ""], "--plot: empty path"),
+    (["run", T, "--video", ""], "--video: empty path"),
+    (["plan", T, "--json", f"{LONG}.json"], f"--json path '{LONG}.json': File name too long"),
+    (["plan", T, "--plot", f"{LONG}.png"], f"--plot path '{LONG}.png': File name too long"),
+    (
+        ["run", T, "--case", "vertex", "--video", f"{LONG}.mp4"],
+        f"--video path '{LONG}.mp4': File name too long",
+    ),
+    (["reproduce", "--out", LONG, "--fast"], f"--out path '{LONG}/results.json': File name too"),
+    (["reproduce", "--out", "", "--fast"], "--out: must be a new folder or an earlier reproduce"),
+    (["generate", f"{LONG}.yaml"], f"scenario path '{LONG}.yaml': File name too long"),
+    # more cases than a scenario file may hold: refused at once, not after 14 s
+    (["generate", "g.yaml", "--cases", "100000"], "argument --cases: at most 1000 cases"),
+    # the folders of a symlink's target are never made
+    (["plan", T, "--json", "far.json"], "--json path 'far.json' is a symbolic link to"),
+    (["plan", T, "--json", "nowhere/x.json"], "its folder"),
     # other input, also before MuJoCo
     (["run", T, "--camera", "side"], "--camera"),
     (["run", T, "--planner", "bidirectional-apf-rs", "--case", "u-trap-unknown"], "cannot replan"),

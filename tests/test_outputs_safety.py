@@ -11,6 +11,9 @@ from __future__ import annotations
 import errno
 import json
 import os
+import re
+import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -64,6 +67,16 @@ def work(tmp_path, monkeypatch):
     (tmp_path / "same.json").write_text(json.dumps(yaml.safe_load(text)))
     (tmp_path / "small.yaml").write_text(yaml.safe_dump(SMALL))
     return tmp_path
+
+
+def _earlier_output(out: Path) -> None:
+    """Make ``out`` look like what an earlier ``reproduce`` wrote."""
+    out.mkdir()
+    meta = {"paper": "G. Li et al., 2013", "package_version": "0", "seed": 0}
+    data = {"meta": meta, "static": {}, "figures": ["fig13_paths.png"]}
+    (out / "results.json").write_text(json.dumps(data))
+    (out / "results.md").write_text("# results\n")
+    (out / "fig13_paths.png").write_bytes(b"\x89PNG old")
 
 
 def _files(folder: Path) -> dict[str, bytes | str]:
@@ -304,8 +317,7 @@ def test_reproduce_on_a_full_disk(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(reproduce, "reproduce", no_work_then_write)
     out = tmp_path / "res"
-    out.mkdir()
-    (out / "results.json").write_bytes(b"{}")
+    _earlier_output(out)
     before = _files(tmp_path)
     assert cli.main(["reproduce", "--out", str(out), "--fast", "--no-progress"]) == 2
     err = capsys.readouterr().err
@@ -326,3 +338,176 @@ def test_staged_outputs_are_all_or_none(tmp_path):
         write_json(tmp_path / "a.json", [1])
         assert (tmp_path / "a.json").read_text() == "old a"  # not before the end
     assert json.loads((tmp_path / "a.json").read_text()) == [1]
+
+
+# ------------------------------------------------ reproduce replaces only its own output
+
+
+@pytest.fixture
+def no_reproduce_work(monkeypatch):
+    """The experiments raise: a reproduce that passes its checks would fail."""
+    from apf_mujoco.bench import reproduce
+
+    def tripwire(*args, **kwargs):
+        raise AssertionError("work started")
+
+    monkeypatch.setattr(reproduce, "_run_jobs", tripwire)
+
+
+def _reproduce(*args: str) -> list[str]:
+    return ["reproduce", "--fast", "--no-progress", "--workers", "1", "--out", *args]
+
+
+def test_reproduce_never_replaces_a_folder_of_other_files(work, capsys, no_reproduce_work):
+    """A scenario, a thesis and the results.json of `run --json`: nothing is touched,
+    whichever way the folder is named."""
+    (work / "thesis.tex").write_text("years of work")
+    rows = [{"scenario": "traps", "case": "vertex", "success": True}]  # like run --json
+    (work / "results.json").write_text(json.dumps(rows))
+    before = _files(work)
+    not_ours = "--out: must be a new folder or an earlier reproduce output"
+    for out, why in [
+        (".", "'.' is the current directory"),
+        ("", "'' is an empty path"),
+        ("./", "'./' is the current directory"),
+        (str(work), f"{str(work)!r} is the current directory"),
+    ]:
+        _fails(_reproduce(out), capsys, f"{not_ours}; {why}")
+    sub = work / "sub"
+    sub.mkdir()
+    os.chdir(sub)  # the folder above: it holds the current directory
+    _fails(_reproduce(".."), capsys, f"{not_ours}; '..' holds the current directory")
+    os.chdir(work.parent)  # from outside: the first entry reproduce does not write
+    _fails(_reproduce(work.name), capsys, f"{not_ours}; '{work.name}' holds 'same.json'")
+    sub.rmdir()
+    assert _files(work) == before
+
+
+def _with_notes(d: Path) -> None:
+    _earlier_output(d)
+    (d / "notes.txt").write_text("mine")
+
+
+def _with_folder(d: Path) -> None:
+    _earlier_output(d)
+    (d / "fig13_paths.png").unlink()
+    (d / "fig13_paths.png").mkdir()  # a name reproduce writes, but not a file
+
+
+def _only(name: str, content: bytes) -> Callable[[Path], None]:
+    def make(d: Path) -> None:
+        d.mkdir()
+        (d / name).write_bytes(content)
+
+    return make
+
+
+@pytest.mark.parametrize(
+    ("make", "why"),
+    [
+        (_with_notes, "holds 'notes.txt', not a file reproduce writes"),
+        (_with_folder, "holds 'fig13_paths.png', not a file reproduce writes"),
+        (_only("notes.txt", b"mine"), "holds 'notes.txt' and no results.json"),
+        (_only("results.json", b"[]"), "holds a results.json that reproduce did not write"),
+        (
+            _only("results.json", b'{"meta": {}}'),
+            "holds a results.json that reproduce did not write",
+        ),
+        (_only("fig13_paths.png", b"mine"), "holds no results.json"),
+    ],
+)
+def test_reproduce_replaces_only_an_earlier_output(make, why, tmp_path, capsys, no_reproduce_work):
+    from apf_mujoco.bench import reproduce
+
+    folder = tmp_path / "res"
+    make(folder)
+    before = _files(tmp_path)
+    not_ours = "--out: must be a new folder or an earlier reproduce output"
+    _fails(_reproduce(str(folder)), capsys, f"{not_ours}; {str(folder)!r}")
+    with pytest.raises(OutputError, match=re.escape(why)):
+        reproduce._check_out_dir(folder)
+    assert _files(tmp_path) == before
+
+
+def test_reproduce_accepts_a_new_empty_or_earlier_output(tmp_path):
+    from apf_mujoco.bench import reproduce
+
+    _earlier_output(tmp_path / "res")
+    (tmp_path / "empty").mkdir()
+    for name in ("res", "empty", "new"):
+        assert reproduce._check_out_dir(tmp_path / name) == tmp_path / name
+
+
+def test_reproduce_never_replaces_its_scenarios(tmp_path, capsys, no_reproduce_work):
+    scn = tmp_path / "scn"
+    scn.mkdir()
+    for name in ("paper_like", "dynamic"):
+        shutil.copy(scenario_path(name), scn)
+    before = _files(tmp_path)
+    for out, why in [(scn, f"is the --scenarios folder {str(scn)!r}"), (tmp_path, "holds the")]:
+        _fails([*_reproduce(str(out)), "--scenarios", str(scn)], capsys, why)
+    assert _files(tmp_path) == before
+
+
+def test_reproduce_checks_its_folder_again_before_replacing_it(tmp_path):
+    """A file put into the old folder while the experiments ran is never deleted."""
+    from apf_mujoco.bench import reproduce
+
+    out = tmp_path / "res"
+    _earlier_output(out)
+    with (
+        pytest.raises(OutputError, match=r"holds 'added\.txt'"),
+        reproduce._replacing(reproduce._check_out_dir(out), out) as tmp,
+    ):
+        (tmp / "results.md").write_text("new")
+        (out / "added.txt").write_text("mine")
+    assert (out / "added.txt").read_text() == "mine"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary folder
+
+
+def test_reproduce_interrupted_says_error(tmp_path, monkeypatch, capsys):
+    import signal
+
+    from apf_mujoco.bench import reproduce
+    from apf_mujoco.output import Interrupted
+
+    def interrupted(*args, **kwargs):
+        raise Interrupted(signal.SIGTERM)
+
+    monkeypatch.setattr(reproduce, "reproduce", interrupted)
+    assert cli.main(_reproduce(str(tmp_path / "res"))) == 128 + signal.SIGTERM
+    err = capsys.readouterr().err
+    assert err == f"error: interrupted by SIGTERM; {tmp_path / 'res'} is left as it was\n"
+
+
+# ------------------------------------------------- long names, symlinks, name clashes
+
+
+def test_a_name_near_the_limit_still_gets_its_temporary_file(work, capsys):
+    """255 bytes is a valid name; its temporary file's name must fit too."""
+    name = "b" * 250 + ".json"
+    assert cli.main(["plan", "same.yaml", "--case", "vertex", "--json", name]) == 0
+    assert json.loads((work / name).read_text())[0]["case"] == "vertex"
+
+
+def test_links_into_missing_folders_are_refused(work, capsys, no_work, no_reproduce_work):
+    """The folders at the far end of a symlink are never made (neither /nonexist/dir)."""
+    (work / "far.json").symlink_to(work / "missing" / "dir" / "x.json")
+    (work / "nowhere").symlink_to(work / "missing" / "dir")
+    (work / "far.mp4").symlink_to(work / "missing" / "dir" / "v.mp4")
+    before = _files(work)
+    link = "is a symbolic link to"
+    _fails(["plan", "same.yaml", "--json", "far.json"], capsys, f"--json path 'far.json' {link}")
+    _fails(["plan", "same.yaml", "--plot", "nowhere/p.png"], capsys, "'nowhere/p.png': its folder")
+    _fails(["run", "small.yaml", "--case", "still", "--video", "far.mp4"], capsys, link)
+    _fails(_reproduce("nowhere"), capsys, "--out path 'nowhere/results.json': its folder")
+    assert _files(work) == before
+    assert not (work / "missing").exists()
+
+
+def test_a_name_clash_under_case_is_worded_for_it(work, capsys, no_work):
+    """'{case}' is in the path already: the advice is to rename a case."""
+    argv = ["run", "small.yaml", "--case", "a/b", "--case", "a_b", "--video", "x/{case}.mp4"]
+    _fails(argv, capsys, "both names are 'a_b' once made file-safe")
+    err_free = capsys.readouterr()
+    assert "put '{case}'" not in err_free.err

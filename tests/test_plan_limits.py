@@ -59,3 +59,33 @@ def test_stepping_in_small_buffers_gives_the_same_straight_plan(monkeypatch):
     chunked = plan(EMPTY, (1.0, 5.0), (9.0, 5.0), Params(), "improved-apf")
     assert chunked.success and len(chunked.apf_path) == len(whole.apf_path) > 70
     assert np.allclose(chunked.apf_path, whole.apf_path)
+
+
+def test_both_directions_share_one_time_budget(monkeypatch):
+    """The bidirectional planners spend one budget for both plans, not one each."""
+    seen = []
+    real = apf.apf_point_sequence
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["deadline"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr("apf_mujoco.planning.planners.apf_point_sequence", spy)
+    res = plan(EMPTY, (1.0, 1.0), (9.0, 9.0), Params(), "bidirectional-apf-rs")
+    assert res.success and len(seen) == 2 and seen[0] == seen[1]
+    late = plan(
+        EMPTY,
+        (1.0, 1.0),
+        (9.0, 9.0),
+        Params(),
+        "bidirectional-apf",
+        Tuning(plan_time_budget_s=1e-9),
+    )
+    assert not late.success and late.reason == "time_budget"
+
+
+def test_the_step_budget_is_capped_whatever_the_step():
+    """A tiny step must not ask for billions of points: the budget stops at
+    MAX_BUDGET_STEPS (the plan then ends with ``max_steps``)."""
+    assert apf.default_step_budget(EMPTY, 0.1) == 10_000  # 25 perimeters of 40 m, 0.1 m steps
+    assert apf.default_step_budget(EMPTY, 1e-5) == apf.MAX_BUDGET_STEPS

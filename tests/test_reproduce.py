@@ -39,13 +39,16 @@ from apf_mujoco.planning.world import WorldView
 
 PNG = b"\x89PNG\r\n\x1a\n"
 TOL = 1e-6
-STALE = "fig99_stale.png"  # a file an older run left in the results folder
+#: What an earlier run wrote to results.json (reproduce replaces only its own output).
+OLD_JSON = json.dumps(
+    {"meta": {"paper": "old", "package_version": "0"}, "figures": [], "stale": True}
+).encode()
 
 
 def _old_results(out: Path) -> dict[str, bytes]:
     """Make ``out`` an old results folder; its files by name."""
     out.mkdir()
-    files = {"results.json": b'{"stale": true}\n', "results.md": b"# old\n", STALE: PNG}
+    files = {"results.json": OLD_JSON, "results.md": b"# old\n", FIGURES[0]: PNG}
     for name, content in files.items():
         (out / name).write_bytes(content)
     return files
@@ -110,10 +113,8 @@ def test_every_table_and_figure_is_written(run: tuple[Path, dict[str, Any]]) -> 
 
 def test_an_old_results_folder_is_replaced_whole(run: tuple[Path, dict[str, Any]]) -> None:
     out, data = run
-    assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["results.md", "results.json", *FIGURES]
-    )  # the stale figure is gone
-    assert "stale" not in data
+    assert sorted(p.name for p in out.iterdir()) == sorted(["results.md", "results.json", *FIGURES])
+    assert "stale" not in data and (out / "results.md").read_bytes() != b"# old\n"
     assert [p.name for p in out.parent.iterdir()] == ["results"]  # no temporary folder left
     assert out.stat().st_mode & 0o777 == 0o777 & ~_umask()  # not mkdtemp's 0700
 

@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import copy
 import json
+import os
 import random
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -539,3 +542,73 @@ def test_odd_file_names_are_one_line_errors(tmp_path: Path, name: str, problem: 
     assert info.value.source == source
     assert problem in info.value.problem
     assert len(str(info.value).splitlines()) == 1
+
+
+# ------------------------------------------------------- review: integers, bidi, FIFOs
+
+
+BIDI_CONTROLS = [
+    "\u200e",
+    "\u200f",
+    *map(chr, range(0x202A, 0x202F)),
+    *map(chr, range(0x2066, 0x206A)),
+]
+
+
+@pytest.mark.parametrize("bad", BIDI_CONTROLS, ids=lambda c: f"U+{ord(c):04X}")
+@pytest.mark.parametrize("where", ["scenario", "case"])
+def test_bidi_controls_in_names_are_rejected(bad: str, where: str) -> None:
+    """U+202E shows 'evil\u202egpj.exe' as 'evilexe.jpg': a name never holds one."""
+    name = f"evil{bad}gpj.exe"
+    if where == "scenario":
+        data, field = doc(name=name), "name"
+    else:
+        data, field = doc(cases=[{"name": name, "start": [1, 1], "goal": [9, 9]}]), "cases[0].name"
+    err = rejects(data, field, f"must not contain control characters, got U+{ord(bad):04X}")
+    assert "bidirectional" in err.problem
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".json"])
+def test_an_integer_beyond_pythons_digit_limit_is_named_without_pythons_advice(
+    tmp_path: Path, suffix: str
+) -> None:
+    """Python refuses more than 4300 digits with advice for programmers; the error
+    names the field (YAML) and never passes the advice on."""
+    big = "1" * 5000
+    if suffix == ".yaml":
+        text = f"{VALID}sensing: {{rays: {big}}}\n"
+    else:
+        text = json.dumps(doc(sensing={"rays": 12345})).replace("12345", big)
+    err = file_rejects(_write(tmp_path, text, f"r{suffix}"), "", "cannot parse")
+    assert "set_int_max_str_digits" not in str(err)
+    assert "an integer of 5000 digits" in err.problem
+    if suffix == ".yaml":
+        assert "line 5, column 17: cannot parse sensing.rays" in err.problem
+
+
+def test_a_huge_integer_key_or_tagged_value_is_named(tmp_path: Path) -> None:
+    big = "9" * 5000
+    err = file_rejects(_write(tmp_path, f"{VALID}params: {{{big}: 1}}\n"), "", "a key of params")
+    assert "set_int_max_str_digits" not in str(err)
+    err = file_rejects(_write(tmp_path, f'format: !!int "{big}"\n'), "", "cannot parse format")
+    assert "set_int_max_str_digits" not in str(err)
+    # a string of digits is not an integer: the usual check names the field
+    file_rejects(_write(tmp_path, f'format: "{big}"\n{VALID[10:]}'), "format", "")
+
+
+def test_a_scenario_that_is_not_a_regular_file_is_refused(tmp_path: Path) -> None:
+    """A FIFO is refused at once (reading it would block until killed)."""
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    done = subprocess.run(  # first in a child: a hang fails here, not the whole run
+        [sys.executable, "-m", "apf_mujoco", "plan", "fifo.yaml"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2
+    assert done.stderr == "error: fifo.yaml: not a regular file\n"
+    file_rejects(fifo, "", "not a regular file")
+    if os.path.exists("/dev/zero"):  # a device would be read to the size limit
+        file_rejects(Path("/dev/zero"), "", "not a regular file")

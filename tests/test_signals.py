@@ -9,6 +9,7 @@ output replaced, and no child process (ffmpeg, pool workers) left running.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -141,7 +142,8 @@ sys.exit(cli.main(sys.argv[1:]))
 
 def _old_results(out: Path) -> dict[str, bytes]:
     out.mkdir()
-    files = {"results.json": b'{"old": true}\n', "fig99_old.png": b"old"}
+    old = {"meta": {"paper": "old", "package_version": "0"}, "figures": [], "old": True}
+    files = {"results.json": json.dumps(old).encode(), "fig13_paths.png": b"old"}
     for name, data in files.items():
         (out / name).write_bytes(data)
     return files
@@ -165,7 +167,7 @@ def test_reproduce_interrupted_keeps_the_old_folder(signum, workers, when, tmp_p
         # the pool's workers are up (the resource tracker is a child too)
         seen = _wait_for(proc, lambda: len(_children(proc.pid)) > workers, "workers")
     _, err = _stop(proc, signum)
-    assert err.startswith(f"interrupted by {signal.Signals(signum).name}: res is left")
+    assert err.startswith(f"error: interrupted by {signal.Signals(signum).name}; res is left")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary folder
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     time.sleep(0.5)  # terminated workers are reaped by init

@@ -171,3 +171,39 @@ def test_a_large_world_builds_and_runs(width):
     assert float(scene.model.cam_fovy[cam]) >= 180.0 - 1e-9
     res = run_episode(scn, case, scene=scene)
     assert res.success and not res.collided, res.reason
+
+
+@pytest.mark.parametrize(
+    ("start", "goal"),
+    [((0.2, 0.2), (5.0, 5.0)), ((9.8, 9.8), (5.0, 5.0)), ((0.2, 5.0), (9.8, 5.0))],
+)
+def test_starts_and_goals_touching_the_border_are_driven(start, goal):
+    """SCENARIO.md allows a start or goal exactly ``robot.radius`` from the
+    border; MuJoCo reports such a corner start at -2e-13 m overlap, which is no
+    contact. The robot drives off and arrives without one."""
+    scn = scenario_from_dict(
+        {
+            "format": 1,
+            "name": "border",
+            "world": {"size": [10.0, 10.0]},
+            "cases": [{"name": "c", "start": list(start), "goal": list(goal)}],
+        }
+    )
+    res = run_episode(scn, scn.cases[0], "improved-apf-rs")
+    assert res.success and not res.collided, (res.reason, res.contacts)
+    assert res.min_clearance >= -1e-9
+
+
+def test_a_real_overlap_is_still_a_collision():
+    scn = scenario_from_dict(
+        {
+            "format": 1,
+            "name": "overlap",
+            "world": {"size": [10.0, 10.0]},
+            "cases": [{"name": "c", "start": [5.0, 5.0], "goal": [8.0, 5.0]}],
+        }
+    )
+    scene = build_scene(scn, scn.cases[0])
+    scene.data.qpos[0] = 0.199 - 5.0  # 1 mm into the west wall (qpos is relative to the start)
+    mujoco.mj_forward(scene.model, scene.data)
+    assert scene.in_collision() and ("robot/disc", "wall_west") in scene.robot_contacts()

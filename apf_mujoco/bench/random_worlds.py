@@ -32,8 +32,10 @@ from shapely.geometry import MultiPolygon, Polygon
 
 from apf_mujoco.bench._cli import Parser, int_at_least, parse_args
 from apf_mujoco.bench.scenario_writer import SCENARIO_SUFFIXES, shape_to_dict, write_scenario
+from apf_mujoco.output import OutputError, check_writable
 from apf_mujoco.planning.scenario import (
     KNOWLEDGE_LEVELS,
+    MAX_CASES,
     Box,
     Cylinder,
     Obstacle,
@@ -374,6 +376,16 @@ def _obstacle_count(text: str) -> int | tuple[int, int]:
         ) from None
 
 
+def _case_count(text: str) -> int:
+    """``--cases``: 1..MAX_CASES, the most a scenario file may hold."""
+    value = int_at_least(1)(text)
+    if value > MAX_CASES:
+        raise argparse.ArgumentTypeError(
+            f"at most {MAX_CASES} cases (the most a scenario file may hold), got {value}"
+        )
+    return value
+
+
 def _positive_float(text: str) -> float:
     try:
         v = float(text)
@@ -399,7 +411,12 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
         metavar="K|LO-HI",
         help="number of obstacles, or an inclusive range to draw it from",
     )
-    ap.add_argument("--cases", type=int_at_least(1), default=1, help="number of cases")
+    ap.add_argument(
+        "--cases",
+        type=_case_count,
+        default=1,
+        help=f"number of cases, at most {MAX_CASES} (the most a scenario file holds)",
+    )
     ap.add_argument(
         "--size",
         type=_positive_float,
@@ -436,6 +453,11 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
             f"error: {name}: {args.out}: a scenario file ends in " + ", ".join(SCENARIO_SUFFIXES),
             file=sys.stderr,
         )
+        return 2
+    try:  # before any world is drawn
+        check_writable(args.out, "scenario")
+    except OutputError as err:
+        print(f"error: {name}: {err}", file=sys.stderr)
         return 2
     solvable = {"yes": True, "no": False, "any": None}[args.solvable]
     try:

@@ -54,6 +54,10 @@ The output folder is replaced whole, never mixed: the results are written into
 a temporary folder beside it, which is renamed into place once complete; an
 interrupted (SIGINT, SIGTERM, SIGHUP) or failed run (a full disk, say) removes
 that folder, ends the worker processes and leaves the old folder as it was.
+Since it is replaced whole, the output folder must be new (or empty) or an
+earlier output of reproduce -- nothing in it but :data:`OUTPUT_FILES`, and a
+``results.json`` that reproduce wrote -- and never the current directory nor a
+folder holding it or the scenarios read; anything else is refused before any work.
 
 Run ``python -m apf_mujoco.bench.reproduce --out DIR [--fast] [--workers N] [--seed S]
 [--scenarios DIR]``. ``--fast`` is a smoke run (cases c1-c3, one moving target,
@@ -66,6 +70,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import json
 import math
 import multiprocessing
 import os
@@ -111,6 +116,7 @@ from apf_mujoco.output import (
     register_temp,
     remove_temps,
     signals_raise,
+    temp_stem,
     write_json,
 )
 from apf_mujoco.planning.scenario import Scenario, ScenarioError, load_scenario
@@ -502,6 +508,12 @@ def _stop(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
     for process in workers:
         process.terminate()
+    for process in workers:
+        process.join(timeout=5)
+    # the pool's manager thread sees its workers gone and ends; joining it here
+    # keeps its exit hook from writing to a closed pipe at interpreter exit
+    # ("Exception ignored ... _python_exit" on stderr after a signal)
+    pool.shutdown(wait=True)
 
 
 # --------------------------------------------------------------------------- assembly
@@ -722,22 +734,99 @@ def without_timing(data: Any) -> Any:
 # ---------------------------------------------------------------------- output folder
 
 
-def _check_out_dir(out_dir: str | os.PathLike[str]) -> Path:
+#: Every file reproduce writes into its folder: a folder holding anything else is
+#: not an earlier output and is never replaced.
+OUTPUT_FILES: frozenset[str] = frozenset({"results.md", "results.json", *FIGURES})
+#: Largest ``results.json`` read to tell an earlier output (a full run writes ~100 kB).
+MAX_RESULTS_BYTES = 64 * 2**20
+_NOT_OURS = "--out: must be a new folder or an earlier reproduce output"
+
+
+def _check_out_dir(
+    out_dir: str | os.PathLike[str], inputs: Sequence[tuple[str, str | os.PathLike[str]]] = ()
+) -> Path:
     """The folder to replace (absolute; a symlink is followed), checked before any work.
 
-    An existing folder must be empty or hold a ``results.json``: one that holds
-    other things is not a results folder, and is never replaced.
+    The folder is replaced whole, so it must be new (or empty) or an earlier
+    output of reproduce: every entry one of :data:`OUTPUT_FILES`, and
+    ``results.json`` one that reproduce wrote. Never the current directory nor
+    a folder holding it or one of ``inputs`` (``(what, path)`` pairs: the
+    scenario files, the ``--scenarios`` folder). Anything else is an
+    :class:`~apf_mujoco.output.OutputError`, as is an :class:`OSError` while
+    looking (a name too long, say).
     """
-    given = Path(out_dir)
-    check_writable(given / "results.json", "output")  # e.g. a file in the way
-    out = Path(os.path.realpath(given) if given.is_symlink() else os.path.abspath(given))
-    if out.is_dir() and not (out / "results.json").exists() and any(out.iterdir()):
-        raise OutputError(
-            f"output folder {str(given)!r} holds files but no results.json; it would be "
-            "replaced whole, so give a new or empty folder, or an old results folder"
-        )
-    check_writable(out.with_name(f".{out.name}.new"), "output")  # the folder beside it
+    text = os.fspath(out_dir)
+    if text in ("", "."):
+        why = "an empty path" if not text else "the current directory"
+        raise OutputError(f"{_NOT_OURS}; {text!r} is {why}")
+    given = Path(text)
+    try:
+        check_writable(given / "results.json", "--out")  # e.g. a file in the way
+        out = Path(os.path.realpath(given) if given.is_symlink() else os.path.abspath(given))
+        _check_holds_no_input(out, text, inputs)
+        _check_earlier_output(out, text)
+        check_writable(out.with_name(f".{temp_stem(out.name)}.new"), "--out")  # beside it
+    except OSError as err:
+        raise OutputError(f"--out {text!r}: {err.strerror or err}") from None
     return out
+
+
+def _check_holds_no_input(
+    out: Path, shown: str, inputs: Sequence[tuple[str, str | os.PathLike[str]]]
+) -> None:
+    """:class:`OutputError` when ``out`` is or holds the current directory or an input."""
+    real = Path(os.path.realpath(out))
+    for what, path in [("the current directory", os.getcwd()), *inputs]:
+        inside = Path(os.path.realpath(path))
+        if real == inside or real in inside.parents:
+            name = what if what == "the current directory" else f"the {what} {str(path)!r}"
+            verb = "is" if real == inside else "holds"
+            raise OutputError(f"{_NOT_OURS}; {shown!r} {verb} {name}")
+
+
+def _check_earlier_output(out: Path, shown: str) -> None:
+    """:class:`OutputError` unless ``out`` is missing, empty or an earlier output."""
+    if not out.is_dir():
+        return  # new (a file in the way is refused by check_writable)
+    with os.scandir(out) as it:
+        entries = sorted(it, key=lambda e: e.name)
+    names = {e.name for e in entries}
+    for e in entries:
+        if e.name not in OUTPUT_FILES or not e.is_file(follow_symlinks=False):
+            none = "" if "results.json" in names else " and no results.json"
+            raise OutputError(
+                f"{_NOT_OURS}; {shown!r} holds {e.name!r}{none}, not a file reproduce writes "
+                "(the folder is replaced whole)"
+            )
+    if entries and "results.json" not in names:
+        raise OutputError(f"{_NOT_OURS}; {shown!r} holds no results.json")
+    if entries and not _is_results_file(out / "results.json"):
+        raise OutputError(
+            f"{_NOT_OURS}; {shown!r} holds a results.json that reproduce did not write "
+            "(no 'meta' naming the paper, or no 'figures')"
+        )
+
+
+def _is_results_file(path: Path) -> bool:
+    """Whether ``path`` is a ``results.json`` that :func:`reproduce` wrote (its ``meta``
+    names the paper and the package version, its ``figures`` list the figures)."""
+    try:
+        with open(path, "rb") as stream:
+            raw = stream.read(MAX_RESULTS_BYTES + 1)
+        if len(raw) > MAX_RESULTS_BYTES:
+            return False
+        data = json.loads(raw)
+    except (OSError, ValueError, RecursionError):
+        return False
+    if not isinstance(data, dict):
+        return False
+    meta = data.get("meta")
+    return (
+        isinstance(meta, dict)
+        and isinstance(meta.get("paper"), str)
+        and "package_version" in meta
+        and isinstance(data.get("figures"), list)
+    )
 
 
 @contextlib.contextmanager
@@ -752,7 +841,7 @@ def _replacing(out: Path, name: str | os.PathLike[str] | None = None) -> Iterato
     made = [d for d in (out.parent, *out.parent.parents) if not d.exists()]
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.new-", dir=out.parent))
+        tmp = Path(tempfile.mkdtemp(prefix=f".{temp_stem(out.name)}.new-", dir=out.parent))
     except OSError as err:
         raise OutputError(f"output folder {shown!r}: {err.strerror or err}") from None
     register_temp(tmp, folder=True)  # removed on a signal, whatever runs then
@@ -767,6 +856,10 @@ def _replacing(out: Path, name: str | os.PathLike[str] | None = None) -> Iterato
         umask = os.umask(0)
         os.umask(umask)
         tmp.chmod(0o777 & ~umask)  # mkdtemp makes 0700; results are for sharing
+        try:  # what was checked before the run still holds (nothing was put in since)
+            _check_earlier_output(out, shown)
+        except OSError as err:
+            raise OutputError(f"output folder {shown!r}: {err.strerror or err}") from None
         _swap_in(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -786,7 +879,7 @@ def _swap_in(new: Path, out: Path) -> None:
         if not out.exists():
             os.rename(new, out)
             return
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        old = Path(tempfile.mkdtemp(prefix=f".{temp_stem(out.name)}.old-", dir=out.parent))
         old.rmdir()  # a free name beside ``out``
         os.rename(out, old)
     except OSError as err:
@@ -853,14 +946,17 @@ def reproduce(
     once every file is written (built in a temporary folder beside it, then
     renamed); a run that fails or is interrupted leaves it as it was. Raises
     :class:`~apf_mujoco.output.OutputError` when ``out_dir`` cannot be written
-    or is an existing folder that holds no ``results.json`` (before any work).
+    or is not a new folder nor an earlier output (see :func:`_check_out_dir`),
+    before any work.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     cfg = config or run_config(fast, seed)
     if scenario_dir is not None:
         cfg = dataclasses.replace(cfg, scenario_dir=Path(scenario_dir))
-    out = _check_out_dir(out_dir)
+    inputs = [] if cfg.scenario_dir is None else [("--scenarios folder", cfg.scenario_dir)]
+    inputs += [("scenario", cfg.static_file), ("scenario", cfg.moving_file)]
+    out = _check_out_dir(out_dir, inputs)
     t0 = time.perf_counter()
     scn = _scenario(str(cfg.static_file))
     dyn = _scenario(str(cfg.moving_file))
@@ -901,7 +997,8 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
         "--out",
         required=True,
         metavar="DIR",
-        help="output folder: created, or replaced whole once the run is complete",
+        help="output folder: a new one, or an earlier reproduce output (replaced whole "
+        "once the run is complete; any other folder is refused)",
     )
     parser.add_argument("--fast", action="store_true", help="a smoke run, under a minute")
     parser.add_argument(
@@ -952,7 +1049,7 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM/SIGHUP (Interrupted)
         remove_temps()
         how = f" by {err.name}" if isinstance(err, Interrupted) else ""
-        print(f"interrupted{how}: {args.out} is left as it was", file=sys.stderr)
+        print(f"error: interrupted{how}; {args.out} is left as it was", file=sys.stderr)
         return err.status if isinstance(err, Interrupted) else 130
     print(summary_table(data))
     files = ["results.md", "results.json", *data["figures"]]

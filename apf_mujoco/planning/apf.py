@@ -63,6 +63,10 @@ _ON_BOUNDARY = BOUNDARY_TOL
 #: Most APF points stepped into one buffer (see :func:`apf_point_sequence`).
 CHUNK_STEPS = 50_000
 
+#: Most steps of one APF point sequence (32 MB of points), whatever the world
+#: and the step: a 20 m world at Table 1's step needs 20 000.
+MAX_BUDGET_STEPS = 2_000_000
+
 
 @njit(cache=True)
 def goal_clearances(gx, gy, w):
@@ -193,10 +197,10 @@ def default_step_budget(
     world: WorldView, step: float, tuning: Tuning | None = None, perimeters: float | None = None
 ) -> int:
     """A generous but bounded number of steps: ``perimeters`` world perimeters
-    (default ``tuning.budget_perimeters``)."""
+    (default ``tuning.budget_perimeters``), at most :data:`MAX_BUDGET_STEPS`."""
     if perimeters is None:
         perimeters = (tuning or Tuning()).budget_perimeters
-    return int(perimeters * 2 * (world.size[0] + world.size[1]) / step)
+    return min(int(perimeters * 2 * (world.size[0] + world.size[1]) / step), MAX_BUDGET_STEPS)
 
 
 def stuck_reason(
@@ -245,13 +249,15 @@ def apf_point_sequence(
     escape: bool = True,
     tuning: Tuning | None = None,
     max_steps: int | None = None,
+    deadline: float | None = None,
 ) -> ApfOutcome:
     """The APF point sequence from ``start`` to ``goal``.
 
     The points are stepped in buffers of at most :data:`CHUNK_STEPS` (so memory
     does not grow with a huge budget; the stuck tests restart at each buffer),
     and the plan fails with ``time_budget`` once ``tuning.plan_time_budget_s``
-    is spent (checked between buffers and wall-follows).
+    is spent, or at ``deadline`` (a ``time.perf_counter()`` value) when given
+    (checked between buffers and wall-follows).
 
     ``improved=False, escape=False`` is the traditional APF (Khatib), which
     stops at the first local minimum or oscillation. ``improved=True`` uses the
@@ -260,7 +266,8 @@ def apf_point_sequence(
     without a leave point, or the step budget is spent.
     """
     tuning = tuning or Tuning()
-    deadline = time.perf_counter() + tuning.plan_time_budget_s
+    if deadline is None:
+        deadline = time.perf_counter() + tuning.plan_time_budget_s
     crit = stuck_criteria(tuning)
     prm = field_params(params)
     field = field_mask(improved, tuning.without)

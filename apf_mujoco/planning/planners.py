@@ -125,16 +125,24 @@ def check_planner(name: str) -> str:
     return name
 
 
-def _one_way(world: WorldView, params: Params, tuning: Tuning, rs: bool, start, goal) -> OneWayPlan:
-    out = apf_point_sequence(world, start, goal, params, improved=True, escape=True, tuning=tuning)
+def _one_way(
+    world: WorldView, params: Params, tuning: Tuning, rs: bool, start, goal, deadline: float
+) -> OneWayPlan:
+    out = apf_point_sequence(
+        world, start, goal, params, improved=True, escape=True, tuning=tuning, deadline=deadline
+    )
     path = regression_search(out.points, world, params.D0) if rs else out.points
     return OneWayPlan(out.points, path, out.success, out.reason, out.wall_follows)
 
 
 def _plan_one_way(world, s, g, params, tuning, planner) -> tuple[OneWayPlan, str]:
-    """The plan of ``planner`` from ``s`` to ``g`` and which direction it kept."""
+    """The plan of ``planner`` from ``s`` to ``g`` and which direction it kept;
+    both directions share one ``tuning.plan_time_budget_s``."""
+    deadline = time.perf_counter() + tuning.plan_time_budget_s
     if planner == "apf":
-        out = apf_point_sequence(world, s, g, params, improved=False, escape=False, tuning=tuning)
+        out = apf_point_sequence(
+            world, s, g, params, improved=False, escape=False, tuning=tuning, deadline=deadline
+        )
         return OneWayPlan(out.points, out.points, out.success, out.reason, 0), "forward"
     if world.has_geometry and not world.connected(s, g):
         return OneWayPlan(s[None], s[None], False, "unreachable"), "forward"
@@ -142,8 +150,9 @@ def _plan_one_way(world, s, g, params, tuning, planner) -> tuple[OneWayPlan, str
         # Section 5.2 compares the two improved-APF paths ("bidirectional-apf");
         # ours compares the two paths after RS
         rs = planner == "bidirectional-apf-rs"
-        return bidirectional(lambda a, b: _one_way(world, params, tuning, rs, a, b), s, g)
-    return _one_way(world, params, tuning, planner == "improved-apf-rs", s, g), "forward"
+        return bidirectional(lambda a, b: _one_way(world, params, tuning, rs, a, b, deadline), s, g)
+    rs = planner == "improved-apf-rs"
+    return _one_way(world, params, tuning, rs, s, g, deadline), "forward"
 
 
 def plan(

@@ -29,6 +29,8 @@ import json
 import math
 import os
 import re
+import stat
+import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -122,6 +124,23 @@ def _finite(value: float) -> bool:
         return math.isfinite(value)
     except OverflowError:
         return False
+
+
+def _int_digit_limit() -> int:
+    """The most digits Python converts to an integer (0: no limit)."""
+    get = getattr(sys, "get_int_max_str_digits", None)
+    return get() if get is not None else 0
+
+
+def _too_many_digits(text: str) -> int:
+    """The digit count of an integer literal Python refuses to convert (a part of a
+    YAML sexagesimal ``1:30`` counts alone; hex and binary have no limit), else 0."""
+    limit = _int_digit_limit()
+    digits = text.strip().replace("_", "").lstrip("+-")
+    parts = digits.split(":")
+    if limit and not digits.startswith(("0b", "0x")) and any(len(x) > limit for x in parts):
+        return len(digits) - len(parts) + 1
+    return 0
 
 
 def _scalar_text(value: object) -> str:
@@ -573,12 +592,17 @@ class Scenario:
 _T = TypeVar("_T")
 _MISSING: Any = object()
 
+#: Unicode's bidirectional controls: marks, embeddings, overrides and isolates.
+_BIDI_CONTROLS = "\u200e\u200f\u202a-\u202e\u2066-\u2069"
+_BIDI_CHAR = re.compile(f"[{_BIDI_CONTROLS}]")
+
 #: The top-level keys: required, then optional.
 _TOP_REQUIRED = ("format", "name", "world", "cases")
 _TOP_OPTIONAL = ("robot", "params", "tuning", "sensing", "obstacles", "moving_obstacles")
 #: Never allowed in a name: control characters (C0, DEL, C1), line and paragraph
-#: separators, and unpaired surrogates (which cannot even be printed or written).
-_BAD_NAME_CHAR = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\ud800-\udfff]")
+#: separators, unpaired surrogates (which cannot even be printed or written) and
+#: the bidirectional controls (which reorder the text shown around them).
+_BAD_NAME_CHAR = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029\ud800-\udfff" + _BIDI_CONTROLS + "]")
 
 
 def _join(prefix: str, key: str) -> str:
@@ -611,8 +635,13 @@ def _key_text(key: object) -> str:
     return _short(key)
 
 
+#: Python's advice in its error for a too-long integer, meant for programmers.
+_INT_ADVICE = re.compile(r";? *use sys\.set_int_max_str_digits\(\)[^;]*")
+
+
 def _one_line(text: str, limit: int = 200) -> str:
-    """``text`` on one line, at most ``limit`` characters."""
+    """``text`` on one line, at most ``limit`` characters (without Python's advice)."""
+    text = _INT_ADVICE.sub("", text)
     line = " ".join(part.strip() for part in text.splitlines() if part.strip())
     return line if len(line) <= limit else line[: limit - 3] + "..."
 
@@ -769,16 +798,17 @@ class _Checker:
         return value
 
     def name(self, value: object, field: str) -> str:
-        """A short printable string (any characters but control characters)."""
+        """A short printable string (any characters but control characters, bidi ones too)."""
         if not isinstance(value, str):
             raise self.fail(field, f"must be a string, got {_describe(value)}")
         if len(value) > MAX_NAME_LENGTH:
             raise self.fail(field, f"too long: {len(value)} characters (at most {MAX_NAME_LENGTH})")
         bad = _BAD_NAME_CHAR.search(value)
         if bad is not None:
+            kind = " (a bidirectional control)" if _BIDI_CHAR.match(bad.group()) else ""
             raise self.fail(
                 field,
-                f"must not contain control characters, got U+{ord(bad.group()):04X} "
+                f"must not contain control characters, got U+{ord(bad.group()):04X}{kind} "
                 f"at character {bad.start() + 1} of {_short(value)}",
             )
         if not value.strip():
@@ -1184,6 +1214,7 @@ def _prescan(loader: Any, source: str) -> None:
     number per anchor and one frame per open collection.
     """
     allowed = (*_TOP_REQUIRED, *_TOP_OPTIONAL)
+    digit_limit = _int_digit_limit()
     values = 0
     sizes: dict[str, int] = {}  # anchor -> the values it stands for
     unfinished: set[str] = set()  # anchors of open collections
@@ -1203,12 +1234,14 @@ def _prescan(loader: Any, source: str) -> None:
         if not isinstance(event, yaml.NodeEvent):
             continue
         field = ""
+        is_key = False
         if stack:
             parent = stack[-1]
             if not parent.is_map:
                 field = f"{parent.field}[{parent.items}]"
                 parent.items += 1
             elif parent.key_next:
+                is_key = True
                 parent.items += 1
                 is_scalar = isinstance(event, yaml.ScalarEvent)
                 key = _key_text(event.value) if is_scalar else "?"
@@ -1246,6 +1279,8 @@ def _prescan(loader: Any, source: str) -> None:
                     "they repeat)",
                 )
             continue
+        if digit_limit and isinstance(event, yaml.ScalarEvent) and len(event.value) > digit_limit:
+            _check_int_digits(loader, event, source, stack[-1].field if is_key else field, is_key)
         values += 1
         if values > MAX_YAML_VALUES:
             raise ScenarioError(
@@ -1271,13 +1306,41 @@ def _prescan(loader: Any, source: str) -> None:
             sizes[event.anchor] = 1
 
 
+_INT_TAG = "tag:yaml.org,2002:int"
+
+
+def _check_int_digits(
+    loader: Any, event: yaml.ScalarEvent, source: str, field: str, key: bool
+) -> None:
+    """A scalar longer than Python's digit limit: if an integer, an error naming its
+    field (Python's own error names none, and gives advice meant for programmers)."""
+    tag = event.tag
+    if tag is None or tag == "!":
+        tag = loader.resolve(yaml.ScalarNode, event.value, event.implicit)
+    digits = _too_many_digits(event.value) if tag == _INT_TAG else 0
+    if digits:
+        if key:
+            what = f"a key of {field}" if field else "a top-level key"
+        else:
+            what = f"{field}" if field else "the document"
+        raise ScenarioError(
+            source,
+            "",
+            f"YAML error at {_where(event.start_mark)}: cannot parse {what}: an integer "
+            f"of {digits} digits, more than the {_int_digit_limit()} an integer may have",
+        )
+
+
+def _line_column(text: str, at: int) -> tuple[int, int]:
+    """1-based line and column of the character at index ``at`` of ``text``."""
+    return text.count("\n", 0, at) + 1, at - (text.rfind("\n", 0, at) + 1) + 1
+
+
 def _parse_yaml(text: str, source: str, loader_class: type[Any] | None = None) -> object:
     """The data of a YAML document, after :func:`_prescan` found it bounded."""
     bad = _YAML_NON_PRINTABLE.search(text)
     if bad is not None:
-        at = bad.start()
-        line = text.count("\n", 0, at) + 1
-        column = at - (text.rfind("\n", 0, at) + 1) + 1
+        line, column = _line_column(text, bad.start())
         raise ScenarioError(
             source,
             "",
@@ -1322,8 +1385,20 @@ def _parse_json(text: str, source: str) -> object:
             result[key] = value
         return result
 
+    def integer(literal: str) -> int:
+        digits = _too_many_digits(literal)
+        if digits:  # Python would refuse it, with advice meant for programmers
+            line, column = _line_column(text, text.find(literal))
+            raise ScenarioError(
+                source,
+                "",
+                f"JSON error at line {line}, column {column}: cannot parse an integer of "
+                f"{digits} digits, more than the {_int_digit_limit()} an integer may have",
+            )
+        return int(literal)
+
     try:
-        return json.loads(text, object_pairs_hook=no_duplicates)
+        return json.loads(text, object_pairs_hook=no_duplicates, parse_int=integer)
     except json.JSONDecodeError as err:
         raise ScenarioError(
             source, "", f"JSON syntax error at line {err.lineno}, column {err.colno}: {err.msg}"
@@ -1344,11 +1419,24 @@ def packaged_scenario(name: str) -> Path | None:
 
 def _read_text(file: Path, source: str) -> str:
     """The text of ``file`` (UTF-8, an optional BOM, universal newlines), at most
-    MAX_FILE_BYTES long: a larger file is rejected before it is read."""
+    MAX_FILE_BYTES long: a larger file is rejected before it is read, and so is
+    anything but a regular file (a FIFO would block, a device never end).
+
+    The file is opened without blocking (a FIFO opens at once) and checked on
+    the open descriptor, so what is checked is what would be read.
+    """
     try:
-        with open(file, "rb") as stream:
+        fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with open(fd, "rb") as stream:
+            mode = os.fstat(fd).st_mode
+            if stat.S_ISDIR(mode):
+                raise IsADirectoryError
+            if not stat.S_ISREG(mode):
+                raise ScenarioError(source, "", "not a regular file")
             raw = stream.read(MAX_FILE_BYTES + 1)
-            size = os.fstat(stream.fileno()).st_size
+            size = os.fstat(fd).st_size
+    except ScenarioError:
+        raise
     except FileNotFoundError:
         from apf_mujoco import scenarios
 

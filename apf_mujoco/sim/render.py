@@ -43,6 +43,7 @@ from apf_mujoco.output import (
     check_fps,
     check_frame_size,
     output_format,
+    signals_deferred,
 )
 from apf_mujoco.sim.scene import WALL_THICKNESS, Scene
 
@@ -292,17 +293,20 @@ class VideoWriter:
 
     def _start(self, width: int, height: int) -> None:
         check_frame_size(width, height)
-        try:
-            proc = subprocess.Popen(
-                self._command(width, height),
-                stdin=subprocess.PIPE,
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.PIPE,
-                start_new_session=True,
-            )
-        except OSError as e:
-            raise RenderError(f"--video: cannot start ffmpeg: {e.strerror or e}") from None
-        self._proc = proc
+        # a signal must not arrive between ffmpeg's start and its handle: the
+        # cleanup would not end it, and it would write the file once removed
+        with signals_deferred():
+            try:
+                proc = subprocess.Popen(
+                    self._command(width, height),
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.DEVNULL,
+                    stderr=subprocess.PIPE,
+                    start_new_session=True,
+                )
+            except OSError as e:
+                raise RenderError(f"--video: cannot start ffmpeg: {e.strerror or e}") from None
+            self._proc = proc
         # ffmpeg's messages, kept for the error (a thread: a full pipe would stall ffmpeg)
         self._reader = threading.Thread(target=self._read_log, args=(proc.stderr,), daemon=True)
         self._reader.start()

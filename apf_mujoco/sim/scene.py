@@ -45,6 +45,7 @@ import numpy as np
 from apf_mujoco.planning.scenario import Box, Case, Cylinder, Scenario
 
 __all__ = [
+    "CONTACT_TOLERANCE",
     "DEFAULT_ROBOT_XML",
     "OBSTACLE_HEIGHT",
     "RAY_HEIGHT",
@@ -84,6 +85,10 @@ ROBOT_PREFIX = "robot/"
 OBSTACLE_HEIGHT = 0.5
 #: Thickness of the border walls (m), which lie just outside the world rectangle.
 WALL_THICKNESS = 0.2
+
+#: Overlap (m) below which geoms merely touch: MuJoCo reports a robot placed
+#: exactly against two border walls (a corner start) at -2e-13 m.
+CONTACT_TOLERANCE = 1e-9
 #: Height of the sensor plane above the floor: the base origin of omni_base.xml (m).
 RAY_HEIGHT = 0.15
 #: Offscreen framebuffer size (the video recorder renders up to this size).
@@ -538,15 +543,16 @@ class Scene:
 
     # ------------------------------------------------------------ contacts, clearance
     def in_collision(self) -> bool:
-        """True if the robot geom is in contact with any geom (current state)."""
-        d = self.data
-        if d.ncon == 0:
-            return False
-        geoms = d.contact.geom[: d.ncon]
-        return bool(np.any(geoms == self.robot_geom_id))
+        """True if the robot geom is in contact with any geom (current state).
+
+        A contact counts when the geoms overlap by more than
+        :data:`CONTACT_TOLERANCE`: a robot placed exactly ``robot.radius`` from a
+        wall (which SCENARIO.md allows) touches it at round-off depth only."""
+        return bool(self.robot_contacts())
 
     def robot_contacts(self) -> list[tuple[str, str]]:
-        """Geoms touching the robot, as unique ``(robot geom name, other geom name)`` pairs.
+        """Geoms overlapping the robot by more than :data:`CONTACT_TOLERANCE`, as
+        unique ``(robot geom name, other geom name)`` pairs.
 
         One pair per touching geom (MuJoCo may report several contact points per pair),
         in the order MuJoCo lists the contacts.
@@ -554,6 +560,8 @@ class Scene:
         d = self.data
         out: list[tuple[str, str]] = []
         for i in range(d.ncon):
+            if d.contact.dist[i] >= -CONTACT_TOLERANCE:
+                continue  # touching at round-off depth: no contact
             g1, g2 = (int(g) for g in d.contact.geom[i])
             if g1 == self.robot_geom_id:
                 pair = (self.geom_name(g1), self.geom_name(g2))
