@@ -1,6 +1,7 @@
 # Moving targets and moving obstacles on our paper-like world, after the seed
-# paper's Figs. 16 (moving target, known world), 18 (dynamic obstacle) and 21
-# (unknown world, rangefinders only). Every case replans each control step in
+# paper's Figs. 16 (moving target, known world, Section 4.4), 18 (moving target
+# and moving obstacle, partially known world, Section 4.5) and 21 (unknown world,
+# rangefinders only, Section 4.6). Every case replans each control step in
 # MuJoCo and must reach the target without contact within its time limit.
 format: 1
 name: dynamic

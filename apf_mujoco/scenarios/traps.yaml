@@ -1,8 +1,9 @@
 # Our own trap gallery: one scene per failure of the traditional APF that the
 # seed paper names (its Figs. 1 and 12), each isolated in its own corner of a
 # 20 m x 20 m world. The traditional APF stops in a local minimum, oscillates
-# or never reaches a goal beside an obstacle; the improved APF (eqs. 19-20 and
-# wall-following) with regression search reaches every goal.
+# or never reaches a goal beside an obstacle; the improved APF (eqs. (15)-(16)
+# and (19)-(20), Figs. 5-6, wall-following of Section 3.3) with regression
+# search reaches every goal.
 format: 1
 name: traps
 world: {size: [20.0, 20.0]}
