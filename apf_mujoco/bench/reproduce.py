@@ -991,7 +991,9 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of :func:`main` (errors raise instead of exiting)."""
     parser = Parser(
         prog=prog or "apf-mujoco reproduce",
-        description="Regenerate the paper's tables and figures (Figs. 13-15, 17, 22-26) from scratch.",
+        description=(
+            "Regenerate the paper's tables and figures (Figs. 13-15, 17, 22-26) from scratch."
+        ),
     )
     parser.add_argument(
         "--out",
