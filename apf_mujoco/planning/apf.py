@@ -58,7 +58,6 @@ _NO_PROGRESS = int(StepStatus.NO_PROGRESS)
 _BLOCKED = int(StepStatus.BLOCKED)
 _MAX_STEPS = int(StepStatus.MAX_STEPS)
 
-_ON_BOUNDARY = BOUNDARY_TOL
 
 #: Most APF points stepped into one buffer (see :func:`apf_point_sequence`).
 CHUNK_STEPS = 50_000
@@ -81,7 +80,7 @@ def _finish_at_goal(qx, qy, gx, gy, w, step, n, out):
     """The goal within one step and in the clear: ``(n, status)`` with the goal
     appended, or ``(-1, -1)`` when the goal is not reachable from here yet."""
     dist_g = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
-    if dist_g > step or segment_clearance(qx, qy, gx, gy, w) < -_ON_BOUNDARY:
+    if dist_g > step or segment_clearance(qx, qy, gx, gy, w) < -BOUNDARY_TOL:
         return -1, -1
     if n >= out.shape[0]:
         return n, _MAX_STEPS
@@ -110,7 +109,7 @@ def _would_collide(qx, qy, nx, ny, feats, w, step):
     c = segment_clearance(qx, qy, nx, ny, w)
     if c > 0.0:
         return False
-    on_boundary = here <= _ON_BOUNDARY and c >= -_ON_BOUNDARY
+    on_boundary = here <= BOUNDARY_TOL and c >= -BOUNDARY_TOL
     return not (on_boundary and segment_clearance(nx, ny, nx, ny, w) > here)
 
 
