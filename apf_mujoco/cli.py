@@ -48,7 +48,7 @@ from apf_mujoco.output import (
 )
 from apf_mujoco.planning.mechanisms import MECHANISMS
 from apf_mujoco.planning.planners import DEFAULT_PLANNER, PLANNERS, PlannerError, plan_case
-from apf_mujoco.planning.scenario import ScenarioError, load_scenario
+from apf_mujoco.planning.scenario import RULE_SETS, ScenarioError, load_scenario
 from apf_mujoco.planning.world import WorldView
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
@@ -227,19 +227,24 @@ def _check_planner(scenario, cases, planner: str) -> None:
 # ------------------------------------------------------------------------ commands
 
 
-def _switch_off(scenario, names: Sequence[str] | None):
-    """``scenario`` with the ``--without`` mechanisms switched off as well."""
-    if not names:
-        return scenario
+def _switch_off(scenario, names: Sequence[str] | None, rules: str | None = None):
+    """``scenario`` with the ``--without`` mechanisms switched off as well, and
+    the ``--rules`` rule set when given."""
     import dataclasses
 
-    off = scenario.tuning.without | frozenset(names)
-    return dataclasses.replace(scenario, tuning=dataclasses.replace(scenario.tuning, without=off))
+    tuning = scenario.tuning
+    if names:
+        tuning = dataclasses.replace(tuning, without=tuning.without | frozenset(names))
+    if rules is not None:
+        tuning = dataclasses.replace(tuning, rules=rules)
+    if tuning is scenario.tuning:
+        return scenario
+    return dataclasses.replace(scenario, tuning=tuning)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
     _check_options(args)
-    scenario = _switch_off(load_scenario(args.scenario), args.without)
+    scenario = _switch_off(load_scenario(args.scenario), args.without, args.rules)
     cases = scenario.select_cases(args.case)
     _check_outputs(args)
     rows = plan_results(scenario, cases, args.planner)
@@ -336,7 +341,7 @@ def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str
 
 def cmd_run(args: argparse.Namespace) -> int:
     _check_options(args)
-    scenario = _switch_off(load_scenario(args.scenario), args.without)
+    scenario = _switch_off(load_scenario(args.scenario), args.without, args.rules)
     cases = scenario.select_cases(args.case)
     _check_planner(scenario, cases, args.planner)
     videos = _video_paths(args.video, cases) if args.video else {}
@@ -433,6 +438,11 @@ WITHOUT_HELP = (
     + ", ".join(MECHANISMS)
     + " (see docs/method_notes.md)"
 )
+RULES_HELP = (
+    "rule set (default: the scenario's tuning.rules, ours unless it says otherwise): "
+    "'ours' escapes along the way to the goal on a known map and erases loops before RS; "
+    "'paper' is the paper's method alone (Fig. 7's shorter side, RS at exactly D0)"
+)
 EPILOG = (
     "Exit status: 0 when every case reached its goal, 1 when any did not, "
     "2 for bad input or usage or an output that could not be written (one message "
@@ -464,6 +474,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_plan_command(sub)
     _add_run_command(sub)
+    _add_import_map_command(sub)
     # commands with parsers of their own (their --help lists their options)
     for name, (_, text) in DELEGATED.items():
         sub.add_parser(name, help=text, add_help=False)
@@ -495,6 +506,7 @@ def _add_plan_command(sub) -> None:
     pl.add_argument(
         "--without", action="append", metavar="MECHANISM", choices=MECHANISMS, help=WITHOUT_HELP
     )
+    pl.add_argument("--rules", choices=RULE_SETS, help=RULES_HELP)
     pl.add_argument("--json", metavar="PATH", help=json_help)
     pl.add_argument(
         "--plot",
@@ -539,6 +551,7 @@ def _add_run_command(sub) -> None:
     ru.add_argument(
         "--without", action="append", metavar="MECHANISM", choices=MECHANISMS, help=WITHOUT_HELP
     )
+    ru.add_argument("--rules", choices=RULE_SETS, help=RULES_HELP)
     ru.add_argument("--json", metavar="PATH", help=json_help)
     ru.add_argument(
         "--plot",
@@ -587,6 +600,136 @@ def _add_run_command(sub) -> None:
         help="seed of the wall-following direction choice (rule d)",
     )
     ru.set_defaults(func=cmd_run)
+
+
+def _add_import_map_command(sub) -> None:
+    """``apf-mujoco import-map``: its options."""
+    from apf_mujoco.planning.scenario import KNOWLEDGE_LEVELS, MAX_CASES
+
+    def positive(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = math.nan
+        if not (math.isfinite(v) and v > 0.0):
+            raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+        return v
+
+    def pair(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(v) for v in text.split(","))
+        except ValueError:
+            values = ()
+        if len(values) != 4 or not all(math.isfinite(v) for v in values):
+            raise argparse.ArgumentTypeError(
+                f"expected X0,Y0,X1,Y1 (four finite numbers, metres), got {text!r}"
+            )
+        return values
+
+    im = sub.add_parser(
+        "import-map",
+        help="turn a grid map (ROS map_server or MovingAI) into a scenario file",
+        description="Turn a grid map into a scenario file: a ROS map_server map (its YAML "
+        "file and PGM/PNG image) or a MovingAI .map with an optional .scen. Occupied cells "
+        "become few boxes; the map's lower-left corner is the world's (0, 0) and its border "
+        "the world's border.",
+        epilog="Exit status: 0 when the scenario file was written, 2 for a bad map, scenario "
+        "file or option, or an output that could not be written (one message on stderr).",
+        formatter_class=HelpFormatter,
+    )
+    im.add_argument(
+        "map", metavar="MAP", help="ROS map_server YAML file (.yaml, .yml) or MovingAI map (.map)"
+    )
+    im.add_argument(
+        "--out", required=True, metavar="PATH", help="scenario file to write (.yaml, .yml, .json)"
+    )
+    im.add_argument(
+        "--scen",
+        metavar="FILE",
+        help="MovingAI scenario file (version 1): its problems become cases scen-<line>; "
+        "problems whose start or goal the robot cannot stand on are skipped and counted",
+    )
+    im.add_argument(
+        "--robot-radius", type=positive, default=0.2, metavar="R", help="robot radius (m)"
+    )
+    im.add_argument(
+        "--cell-size",
+        type=positive,
+        metavar="S",
+        help="metres per cell (default: the YAML resolution; 1 for a MovingAI map)",
+    )
+    im.add_argument(
+        "--unknown",
+        choices=("occupied", "free"),
+        default="occupied",
+        help="what the unknown cells of a ROS map become",
+    )
+    im.add_argument(
+        "--knowledge",
+        choices=KNOWLEDGE_LEVELS,
+        default="known",
+        help="what the robot knows of the map in each case (SCENARIO.md)",
+    )
+    im.add_argument(
+        "--case",
+        action="append",
+        type=pair,
+        metavar="X0,Y0,X1,Y1",
+        help="a case case-<i> from (X0, Y0) to (X1, Y1) in world metres; repeatable",
+    )
+    im.add_argument(
+        "--max-cases",
+        type=_whole_number(1, MAX_CASES),
+        metavar="N",
+        help="take only the first N valid --scen problems",
+    )
+    im.add_argument(
+        "--bucket", type=_whole_number(0, 2**31), metavar="B", help="take only --scen bucket B"
+    )
+    im.add_argument(
+        "--random-cases",
+        type=_whole_number(1, MAX_CASES),
+        metavar="N",
+        help="add N random solvable cases random-<i> (default: 10 when there are no others)",
+    )
+    im.add_argument(
+        "--seed", type=_whole_number(0, 2**63 - 1), default=0, help="seed of the random cases"
+    )
+    im.add_argument("--name", help="scenario name (default: the map file's name)")
+    im.set_defaults(func=cmd_import_map)
+
+
+def cmd_import_map(args: argparse.Namespace) -> int:
+    from apf_mujoco.bench.scenario_writer import SCENARIO_SUFFIXES, write_scenario
+    from apf_mujoco.map_import import MapImportError, import_map
+
+    if args.scen is None and (args.max_cases is not None or args.bucket is not None):
+        raise UsageError("--max-cases and --bucket select problems of a --scen file; give --scen")
+    output_format(args.out, {s: s[1:] for s in SCENARIO_SUFFIXES}, "--out")
+    inputs = [("map", args.map)] + ([("--scen file", args.scen)] if args.scen else [])
+    check_distinct([("--out", args.out)], inputs)
+    check_writable(args.out, "--out")
+    try:
+        result = import_map(
+            args.map,
+            scen=args.scen,
+            robot_radius=args.robot_radius,
+            cell_size=args.cell_size,
+            unknown=args.unknown,
+            knowledge=args.knowledge,
+            cases=args.case or (),
+            max_cases=args.max_cases,
+            bucket=args.bucket,
+            random_cases=args.random_cases,
+            seed=args.seed,
+            name=args.name,
+        )
+    except MapImportError as e:
+        raise UsageError(str(e)) from None
+    check_distinct([("--out", args.out)], [("map file", f) for f in result.files])
+    write_scenario(result.scenario, args.out, header=result.header())
+    print(f"imported {args.map}: {result.summary()}; wrote {args.out}")
+    return EXIT_OK
 
 
 #: Sub-commands handled by another module's ``main(argv)``.

@@ -324,7 +324,7 @@ def test_every_option_has_help_text():
         for action in p._actions:
             assert action.help, f"{name} {action.option_strings or action.dest} has no help"
         assert p.formatter_class is cli.HelpFormatter
-    assert set(subs) == {"plan", "run", "reproduce", "generate"}
+    assert set(subs) == {"plan", "run", "reproduce", "generate", "import-map"}
 
 
 def _help(argv, capsys) -> str:

@@ -73,13 +73,16 @@ def test_leave_point_memory_is_what_solves_this_world(planner):
     it (a vanishing ``avoid_radius``), it leaves at the same point again and again
     until the step budget is spent. (Budget: two world perimeters, 1600 steps.)"""
     scn = load_scenario(DATA / "escape_memory.yaml")
-    scn = dataclasses.replace(scn, tuning=Tuning(budget_perimeters=2.0))
+    # the paper's wall-following escape (rules "ours" escape along the geodesic)
+    scn = dataclasses.replace(scn, tuning=Tuning(budget_perimeters=2.0, rules="paper"))
     case = scn.cases[0]
     ok = plan_case(scn, case, planner)
     assert ok.success, ok.reason
     assert ok.wall_follows <= 8
     assert ok.path_length < 30.0
-    forgetful = dataclasses.replace(scn, tuning=Tuning(budget_perimeters=2.0, avoid_radius=1e-9))
+    forgetful = dataclasses.replace(
+        scn, tuning=Tuning(budget_perimeters=2.0, avoid_radius=1e-9, rules="paper")
+    )
     bad = plan_case(forgetful, case, planner)
     assert not bad.success
     assert bad.reason == "max_steps"

@@ -34,8 +34,14 @@ from apf_mujoco.planning.world import WorldView
 PARAMS = Params()  # Table 1
 
 
+#: This module tests the paper's mechanisms: the paper's rules (the rules
+#: "ours" escape along the geodesic instead: tests/test_known_maps.py).
+RULES = "paper"
+
+
 def _plan(world, start, goal, planner="improved-apf", without=(), params=PARAMS) -> PlanResult:
-    return plan(world, start, goal, params, planner, Tuning(without=frozenset(without)))
+    tuning = Tuning(without=frozenset(without), rules=RULES)
+    return plan(world, start, goal, params, planner, tuning)
 
 
 def _ratio(world, res: PlanResult, start, goal) -> float:
@@ -321,7 +327,8 @@ def test_paper_like_end_to_end(case):
     world = WorldView.for_case(scn, c)
     follows, apf_ratio, rs_ratio = PAPER_LIKE[case]
     for planner, bound in (("improved-apf", apf_ratio), ("improved-apf-rs", rs_ratio)):
-        res = plan(world, c.start, c.goal, scn.params, planner, scn.tuning)
+        tuning = dataclasses.replace(scn.tuning, rules=RULES)
+        res = plan(world, c.start, c.goal, scn.params, planner, tuning)
         assert res.success, res.reason
         assert res.wall_follows == follows
         assert _ratio(world, res, c.start, c.goal) <= 1.02 * bound

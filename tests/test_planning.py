@@ -5,12 +5,15 @@ The contract files of ``../shared/scenarios`` are planned in ``test_contract.py`
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from checks import length, path_segment_clearances, segment_cspace_clearance
 from conftest import example_scenario, known_cases
 
 from apf_mujoco.planning.planners import PLANNERS, PlannerError, plan, plan_case
+from apf_mujoco.planning.scenario import RULE_SETS
 from apf_mujoco.planning.world import WorldView
 
 STATIC_CASES = known_cases("paper_like") + known_cases("traps")
@@ -42,17 +45,26 @@ def test_improved_apf_rs_reaches_goal_safely(scn_name, case_name):
         assert length(res.path) == pytest.approx(straight)
 
 
+@pytest.mark.parametrize("rules", RULE_SETS)
 @pytest.mark.parametrize(("scn_name", "case_name"), STATIC_CASES)
-def test_rs_shortcuts_keep_d0_or_are_apf_segments(scn_name, case_name):
-    scn, _, res = _plan(scn_name, case_name, "improved-apf-rs")
+def test_rs_shortcuts_keep_d0_or_are_apf_segments(scn_name, case_name, rules):
+    """The paper's RS keeps D0 on every shortcut. Rules ``ours`` keep D0 less
+    ``rs_tolerance_fraction``, and a loop-erasure chord keeps that fraction of
+    the clearance of the stretch of APF points it replaces."""
+    scn = example_scenario(scn_name)
+    scn = dataclasses.replace(scn, tuning=dataclasses.replace(scn.tuning, rules=rules))
+    res = plan_case(scn, scn.case(case_name), "improved-apf-rs")
     D0 = scn.params.D0
+    keep = 1.0 if rules == "paper" else 1.0 - scn.tuning.rs_tolerance_fraction
     apf = [tuple(p) for p in res.apf_path]
     index = {p: i for i, p in enumerate(apf)}
+    seg = path_segment_clearances(res.apf_path, scn)
     for a, b in zip(res.path[:-1], res.path[1:], strict=True):
         ia, ib = index[tuple(a)], index[tuple(b)]  # RS anchors are APF points
         assert ib > ia
         if ib > ia + 1:  # a shortcut: must keep D0 (measured independently)
-            assert segment_cspace_clearance(a, b, scn) >= D0 - 1e-9, (ia, ib)
+            need = keep * min(D0, float(seg[ia:ib].min())) if rules == "ours" else D0
+            assert segment_cspace_clearance(a, b, scn) >= need - 1e-9, (ia, ib)
 
 
 STUCK = {"local_minimum", "oscillation"}

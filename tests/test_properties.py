@@ -149,16 +149,19 @@ def _world(scn: Scenario) -> WorldView:
 
 
 def _anchor_indices(path: np.ndarray, apf: np.ndarray) -> list[int]:
-    """Indices into ``apf`` of the points of ``path``, matched in order (bit for bit)."""
+    """Indices into ``apf`` of the points of ``path``, matched in order (bit for bit),
+    each the latest such point (an escape that walks back along the APF run
+    repeats its points)."""
+    assert np.array_equal(path[0], apf[0]), "RS does not start where the APF did"
     out: list[int] = []
-    j = 0
-    for q in path:
-        while j < len(apf) and not (apf[j, 0] == q[0] and apf[j, 1] == q[1]):
-            j += 1
-        assert j < len(apf), f"RS point {q.tolist()} is not a later APF point (after {out[-1:]})"
+    j = len(apf) - 1
+    for q in path[:0:-1]:
+        while j >= 1 and not (apf[j, 0] == q[0] and apf[j, 1] == q[1]):
+            j -= 1
+        assert j >= 1, f"RS point {q.tolist()} is not an earlier APF point (before {out[-1:]})"
         out.append(j)
-        j += 1
-    return out
+        j -= 1
+    return [0, *out[::-1]]
 
 
 # -------------------------------------------------------------------- the generator
@@ -404,10 +407,15 @@ def test_regression_search_shortcuts(planner, scn):
     idx = _anchor_indices(res.path, apf)
     assert idx[0] == 0 and idx[-1] == len(apf) - 1
     D0 = scn.params.D0
+    # the paper's RS keeps D0; rules "ours" keep D0 less rs_tolerance_fraction, and
+    # a loop-erasure chord keeps that fraction of the stretch it replaces
+    keep = 1.0 if scn.tuning.rules == "paper" else 1.0 - scn.tuning.rs_tolerance_fraction
+    seg = path_segment_clearances(apf, scn)
     for i, j in itertools.pairwise(idx):
         if j > i + 1:  # a shortcut keeps D0, measured independently
             c = segment_cspace_clearance(apf[i], apf[j], scn)
-            assert c >= D0 - 1e-9, f"shortcut apf[{i}]->apf[{j}] has clearance {c:.6g} < D0"
+            need = keep * min(D0, float(seg[i:j].min()))
+            assert c >= need - 1e-9, f"shortcut apf[{i}]->apf[{j}] has clearance {c:.6g} < D0"
 
 
 @pytest.mark.parametrize("planner", PLANNERS)
@@ -448,13 +456,15 @@ def test_wall_following_does_not_cycle_between_the_same_stuck_points():
     # regression: the APF fell back into the same minimum after every leave and
     # cycled until the step budget was spent (133 wall-follows in 2000 steps).
     # Measured now: the goal in 185 steps after 3 wall-follows.
-    out = apf_point_sequence(world, case.start, case.goal, scn.params, max_steps=2000)
+    # the paper's wall-following (rules "ours" escape along the geodesic)
+    paper = Tuning(rules="paper")
+    out = apf_point_sequence(world, case.start, case.goal, scn.params, max_steps=2000, tuning=paper)
     assert (out.success, out.reason) == (True, ""), f"{out.reason} after {out.wall_follows}"
     assert out.wall_follows <= 6
     np.testing.assert_array_equal(out.points[-1], case.goal)
     # what prevents the cycle is the leave-point memory: without it (a vanishing
     # avoid_radius) the same world cycles again (measured: 56 wall-follows)
-    forgetful = Tuning(avoid_radius=1e-9)
+    forgetful = Tuning(avoid_radius=1e-9, rules="paper")
     out = apf_point_sequence(
         world, case.start, case.goal, scn.params, max_steps=2000, tuning=forgetful
     )

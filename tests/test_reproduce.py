@@ -438,3 +438,31 @@ def test_jobs_plan_with_the_scenario_tuning(tmp_path: Path) -> None:
     assert all(not r["success"] and r["reason"] == "max_steps" for r in params.values())
     default = rp._job_param(_tiny(), "k", 0.3)
     assert all(r["success"] for r in default.values())
+
+
+def test_families_and_both_rule_sets_are_reported(tmp_path: Path) -> None:
+    """``--families``: the known-map families with both rule sets and the OMPL
+    peers side by side, in families.md/json; results.md compares the rule sets."""
+    from apf_mujoco.bench.families import FAMILIES
+    from apf_mujoco.bench.peers import ompl_available
+
+    data = reproduce(
+        tmp_path / "r", workers=1, progress=False, config=_tiny(), families=True, fast=True
+    )
+    md = (tmp_path / "r" / "results.md").read_text()
+    assert "Rule sets: ours and the paper's" in md
+    case = data["static"]["cases"][0]
+    assert set(case["rules"]) == {"ours", "paper"}
+    fam = (tmp_path / "r" / "families.md").read_text()
+    rows = data["families"]["summary"]
+    assert {r["family"] for r in rows} == set(FAMILIES)
+    labels = {r["planner"] for r in rows}
+    assert any("paper" in p for p in labels) and any("ours" in p for p in labels), labels
+    if ompl_available():
+        assert any("RRTConnect" in p for p in labels) and any("RRTstar" in p for p in labels)
+    for family in FAMILIES:
+        assert f"| {family} |" in fam
+    # the default rules solve every solvable case of the families
+    for r in rows:
+        if "ours" in r["planner"]:
+            assert r["successes"] == r["solvable"], r

@@ -15,6 +15,7 @@ __all__ = [
     "PARAM_FIGURES",
     "PARAM_PLANNERS",
     "PEER_LABELS",
+    "RULES_PLANNERS",
 ]
 
 PAPER_CITATION = (
@@ -35,6 +36,8 @@ OURS: tuple[str, ...] = (
     "bidirectional-apf-rs",
 )
 PEER_LABELS: dict[str, str] = {"RRTConnect": "RRTConnect+simplify", "RRTstar": "RRT*+simplify"}
+#: The planners run under each rule set (``Tuning.rules``) side by side.
+RULES_PLANNERS: tuple[str, ...] = ("improved-apf", "improved-apf-rs", "bidirectional-apf-rs")
 MOVING_PLANNERS: tuple[str, ...] = ("improved-apf", "improved-apf-rs")
 PARAM_PLANNERS: tuple[str, ...] = ("improved-apf", "improved-apf-rs")
 PARAM_FIGURES: dict[str, str] = {

@@ -438,6 +438,15 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
         help="what the robot knows of the map in each case (SCENARIO.md)",
     )
     ap.add_argument("--max-tries", type=int_at_least(1), default=200, help="worlds to draw at most")
+    from apf_mujoco.bench.families import FAMILIES  # here: families imports this module
+
+    ap.add_argument(
+        "--family",
+        choices=FAMILIES,
+        default=None,
+        help="a world of this family instead (apf_mujoco.bench.families: solvable cases far "
+        "apart, a square world W = H; --obstacles and --solvable do not apply)",
+    )
     return ap
 
 
@@ -459,6 +468,8 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     except OutputError as err:
         print(f"error: {name}: {err}", file=sys.stderr)
         return 2
+    if args.family is not None:
+        return _main_family(args, name)
     solvable = {"yes": True, "no": False, "any": None}[args.solvable]
     try:
         scn = random_scenario(
@@ -485,6 +496,34 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
         return 2
     print(f"wrote {path} ({len(scn.obstacles)} obstacles, {len(scn.cases)} case(s))")
     return 0
+
+
+def _main_family(args: argparse.Namespace, name: str) -> int:
+    """``--family``: a world of that family (:func:`~apf_mujoco.bench.families.family_scenario`)."""
+    from apf_mujoco.bench.families import write_family
+
+    problem = None
+    if args.size[0] != args.size[1]:
+        problem = (
+            f"--family worlds are square: give --size S S, got {args.size[0]:g} {args.size[1]:g}"
+        )
+    elif args.solvable != "yes":
+        problem = "--family worlds are solvable by construction: --solvable must be yes"
+    elif args.obstacles != (5, 40):
+        problem = "--obstacles does not apply to --family worlds (each family sets its own)"
+    if problem:
+        print(f"error: {name}: {problem}", file=sys.stderr)
+        return 2
+    return write_family(
+        args.out,
+        args.family,
+        size=float(args.size[0]),
+        seed=args.seed,
+        n_cases=args.cases,
+        name=name,
+        knowledge=args.knowledge,
+        max_tries=args.max_tries,
+    )
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from apf_mujoco.bench.paper import (
     PAPER_CITATION,
     PARAM_FIGURES,
     PEER_LABELS,
+    RULES_PLANNERS,
 )
 from apf_mujoco.planning.scenario import Scenario
 
@@ -344,11 +345,38 @@ def _md_time_table(st: dict[str, Any]) -> list[str]:
     ]
 
 
+def _md_rules_table(st: dict[str, Any]) -> list[str]:
+    """The same cases under both rule sets (``tuning.rules``): length (ratio)."""
+    if "rules" not in st["means"]:
+        return []
+    sets = list(st["means"]["rules"])
+    head = ["case", *(f"{p} ({r})" for p in RULES_PLANNERS for r in sets)]
+    rows = []
+    for c in st["cases"]:
+        rows.append(
+            [c["case"], *(_len_cell(c["rules"][r][p]) for p in RULES_PLANNERS for r in sets)]
+        )
+    m = st["means"]["rules"]
+    rows.append(["**mean**", *(_mean_len_cell(m[r][p]) for p in RULES_PLANNERS for r in sets)])
+    return [
+        "### Rule sets: ours and the paper's",
+        "",
+        "The same cases planned under each rule set (`--rules`): `paper` is the paper's "
+        "method alone (Fig. 7's shorter side, RS at exactly D0); `ours` escapes along the way "
+        "to the goal on the known map and erases loops before RS. Length in m "
+        "(length / shortest).",
+        "",
+        *_table(head, rows),
+        "",
+    ]
+
+
 def _md_static(st: dict[str, Any]) -> list[str]:
     """The section of Figs. 13-15: intro, length and time tables, the figures."""
     return [
         *_md_static_intro(st),
         *_md_length_table(st),
+        *_md_rules_table(st),
         *_md_time_table(st),
         "![Fig. 13](fig13_paths.png)",
         "",
@@ -556,9 +584,12 @@ def _md_tuning(tuning: dict[str, dict[str, Any]]) -> list[str]:
 
 
 def _tuning_value(v: Any) -> str:
-    """A tuning value for the table: a number, or the list of switched-off mechanisms."""
+    """A tuning value for the table: a number, a name (the rule set), or the list
+    of switched-off mechanisms."""
     if isinstance(v, list):
         return ", ".join(v) or "(none)"
+    if isinstance(v, str):
+        return v
     return format(v, "g")
 
 

@@ -84,7 +84,7 @@ import time
 import zlib
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from datetime import datetime
 from functools import lru_cache
 from importlib import metadata
@@ -104,6 +104,7 @@ from apf_mujoco.bench.paper import (
     PAPER_CITATION,
     PARAM_PLANNERS,
     PEER_LABELS,
+    RULES_PLANNERS,
 )
 from apf_mujoco.bench.report import summary_table
 from apf_mujoco.extras import MissingExtraError, require
@@ -119,7 +120,7 @@ from apf_mujoco.output import (
     temp_stem,
     write_json,
 )
-from apf_mujoco.planning.scenario import Scenario, ScenarioError, load_scenario
+from apf_mujoco.planning.scenario import RULE_SETS, Scenario, ScenarioError, load_scenario
 
 __all__ = [
     "FIGURES",
@@ -374,6 +375,15 @@ def _job_static(cfg: RunConfig, name: str) -> dict[str, Any]:
         }
         results[p] = res
     out: dict[str, Any] = {"case": name, "planners": ours, "plans": results, "peers": None}
+    out["rules"] = {
+        rules: {
+            p: _plan_record(
+                plan(world, case.start, case.goal, scn.params, p, replace(scn.tuning, rules=rules))
+            )
+            for p in RULES_PLANNERS
+        }
+        for rules in RULE_SETS
+    }
     if not ompl_available():
         return out
     D0 = scn.params.D0
@@ -560,6 +570,10 @@ def _static_cases(static_names: Sequence[str], res: dict, with_peers: bool) -> l
             p: {**row, "ratio": _ratio(row["length_m"], best)} for p, row in job["planners"].items()
         }
         row: dict[str, Any] = {"case": name, "shortest_m": best, "planners": planners}
+        row["rules"] = {
+            rules: {p: {**r, "ratio": _ratio(r["length_m"], best)} for p, r in rows.items()}
+            for rules, rows in job["rules"].items()
+        }
         if with_peers:
             row["peers"] = {k: _peer_row(v, best) for k, v in job["peers"].items()}
         cases.append(row)
@@ -572,7 +586,22 @@ def _static_means(cases: Sequence[dict[str, Any]], with_peers: bool) -> dict[str
         for k in PEER_LABELS:
             means[k] = _means([c["peers"][k] for c in cases])
     means["shortest_m"] = _mean([c["shortest_m"] for c in cases])
+    means["rules"] = {
+        rules: {p: _means_untimed([c["rules"][rules][p] for c in cases]) for p in RULES_PLANNERS}
+        for rules in RULE_SETS
+    }
     return means
+
+
+def _means_untimed(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    ok = [r for r in rows if r["success"]]
+    return {
+        "cases": len(rows),
+        "successes": len(ok),
+        "length_m": _mean([r["length_m"] for r in ok]),
+        "ratio": _mean([r["ratio"] for r in ok]),
+        "max_ratio": max((r["ratio"] for r in ok), default=math.nan),
+    }
 
 
 def _peer_setup(cfg: RunConfig, scn: Scenario, with_peers: bool) -> dict[str, Any]:
@@ -937,8 +966,14 @@ def reproduce(
     progress: bool = True,
     config: RunConfig | None = None,
     scenario_dir: str | os.PathLike[str] | None = None,
+    families: bool = False,
 ) -> dict[str, Any]:
     """Rerun the paper's evaluation into ``out_dir``; return what ``results.json`` holds.
+
+    ``families``: also run the known-map families benchmark
+    (:mod:`apf_mujoco.bench.family_benchmark`: mazes, rooms, grids, forests and
+    the paper-like world; both rule sets and the OMPL peers side by side) into
+    ``families.md`` and ``families.json``; ``results.json["families"]`` holds its summary.
 
     ``config`` overrides the run chosen by ``fast`` and ``seed`` (see :func:`run_config`);
     ``scenario_dir`` reads ``paper_like.yaml`` and ``dynamic.yaml`` from that
@@ -972,12 +1007,35 @@ def reproduce(
     }
     plans = {n: res[("static", n)]["plans"]["improved-apf-rs"] for n in static_names}
     optimum = {n: res["optimum"][n]["path"] for n in static_names}
+    fam = _families(fast, workers, seed, progress) if families else None
+    if fam is not None:
+        data["families"] = {"config": fam["config"], "summary": fam["summary"]}
     with _replacing(out, out_dir) as tmp:
         data["figures"] = report.figures(tmp, scn, data, plans, optimum)
         data["meta"]["wall_time_s"] = time.perf_counter() - t0
         (tmp / "results.md").write_text(report.markdown(data), encoding="utf-8")
         write_json(tmp / "results.json", data, "results.json")
+        if fam is not None:
+            from apf_mujoco.bench.family_benchmark import family_markdown
+
+            (tmp / "families.md").write_text(family_markdown(fam), encoding="utf-8")
+            write_json(tmp / "families.json", fam, "families.json")
     return data
+
+
+def _families(fast: bool, workers: int, seed: int, progress: bool) -> dict[str, Any]:
+    """The known-map families benchmark: 20 m worlds (and 50 m unless ``fast``)."""
+    from apf_mujoco.bench.family_benchmark import FamilyBenchConfig, run_family_benchmark
+
+    cfg = FamilyBenchConfig(
+        sizes=(20.0,) if fast else (20.0, 50.0),
+        seeds=(0,) if fast else (0, 1),
+        cases=2 if fast else 3,
+        planners=("improved-apf-rs", "bidirectional-apf-rs"),
+        workers=workers,
+        seed=seed,
+    )
+    return run_family_benchmark(cfg, progress=progress)
 
 
 def _folder(text: str) -> Path:
@@ -1014,6 +1072,12 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
         help=f"read {STATIC_SCENARIO}.yaml and {MOVING_SCENARIO}.yaml from DIR "
         "(default: the scenarios packaged with apf_mujoco)",
     )
+    parser.add_argument(
+        "--families",
+        action="store_true",
+        help="also benchmark the known-map families (mazes, rooms, grids, forests, "
+        "paper-like) with both rule sets and OMPL side by side: families.md, families.json",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser
 
@@ -1044,6 +1108,7 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
                 seed=args.seed,
                 progress=not args.no_progress,
                 scenario_dir=args.scenarios,
+                families=args.families,
             )
     except (OutputError, ScenarioError, MissingExtraError) as err:
         print(f"error: {err}", file=sys.stderr)
@@ -1055,6 +1120,8 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
         return err.status if isinstance(err, Interrupted) else 130
     print(summary_table(data))
     files = ["results.md", "results.json", *data["figures"]]
+    if "families" in data:
+        files += ["families.md", "families.json"]
     print(
         f"\nwrote {len(files)} files to {args.out} in {data['meta']['wall_time_s']:.0f} s: "
         + ", ".join(files)

@@ -26,8 +26,14 @@ import numpy as np
 from numba import njit
 
 from apf_mujoco.planning.escape import EscapeState, follow_escape
-from apf_mujoco.planning.forces import net_force
-from apf_mujoco.planning.geometry import BOUNDARY_TOL, obstacle_features, segment_clearance
+from apf_mujoco.planning.forces import net_force_rows
+from apf_mujoco.planning.geodesic import geodesic_escape
+from apf_mujoco.planning.geometry import (
+    BOUNDARY_TOL,
+    near_features,
+    obstacle_features,
+    segment_clearance,
+)
 from apf_mujoco.planning.local_minimum import (
     STUCK,
     StepStatus,
@@ -114,6 +120,30 @@ def _would_collide(qx, qy, nx, ny, feats, w, step):
 
 
 @njit(cache=True)
+def _forget_sides(sides, sided, n_sided, idx, m):
+    """Clear the tangent side of every obstacle in ``sided[:n_sided]`` that has
+    no row ``idx[:m]`` (both ascending): it is beyond ``rho0`` now."""
+    r = 0
+    for a in range(n_sided):
+        i = sided[a]
+        while r < m and idx[r] < i:
+            r += 1
+        if r == m or idx[r] != i:
+            sides[i] = 0
+
+
+@njit(cache=True)
+def _sided(sides, sided, idx, m):
+    """Store the obstacles of the rows ``idx[:m]`` with a tangent side in ``sided``."""
+    n = 0
+    for r in range(m):
+        if sides[idx[r]] != 0:
+            sided[n] = idx[r]
+            n += 1
+    return n
+
+
+@njit(cache=True)
 def apf_steps(qx, qy, gx, gy, w, params, criteria, field, out):
     """Step the APF from ``q`` towards ``g`` in world ``w``, writing points into ``out``.
 
@@ -133,9 +163,16 @@ def apf_steps(qx, qy, gx, gy, w, params, criteria, field, out):
         params[5],
         params[6],
     )
+    # Only the obstacles within ``reach`` of q are looked at (the spatial index
+    # of :mod:`apf_mujoco.planning.geometry`): beyond rho0 an obstacle adds no
+    # force, and beyond one step it cannot be hit (``_would_collide``).
+    reach = max(rho0, step * 1.000001)
     feats = np.empty((w.n_obstacles, 4))
+    idx = np.empty(w.n_obstacles, dtype=np.int64)
     gclear = goal_clearances(gx, gy, w)
     sides = np.zeros(w.n_obstacles, dtype=np.int64)
+    sided = np.empty(w.n_obstacles, dtype=np.int64)  # the obstacles with sides != 0
+    n_sided = 0
     best = np.empty(out.shape[0])
     out[0, 0] = qx
     out[0, 1] = qy
@@ -147,14 +184,18 @@ def apf_steps(qx, qy, gx, gy, w, params, criteria, field, out):
             return done, status
         if n >= out.shape[0]:
             return n, _MAX_STEPS
-        obstacle_features(qx, qy, w, feats)
-        fx, fy = net_force(qx, qy, gx, gy, feats, gclear, sides, k, d, eta, rho0, d_ob, d_gr, field)
+        m = near_features(qx, qy, w, reach, idx, feats)
+        _forget_sides(sides, sided, n_sided, idx, m)  # (net_force clears them beyond rho0)
+        fx, fy = net_force_rows(
+            qx, qy, gx, gy, idx, feats, m, gclear, sides, k, d, eta, rho0, d_ob, d_gr, field
+        )
+        n_sided = _sided(sides, sided, idx, m)
         fnorm = math.sqrt(fx * fx + fy * fy)
         if is_local_minimum(fx, fy, criteria[0]) or not fnorm > 0.0:
             return n, _LOCAL_MINIMUM  # (a zero force has no direction even untested)
         nx = qx + step * fx / fnorm
         ny = qy + step * fy / fnorm
-        if _would_collide(qx, qy, nx, ny, feats, w, step):  # never inside an obstacle
+        if _would_collide(qx, qy, nx, ny, feats[:m], w, step):  # never inside an obstacle
             return n, _BLOCKED
         qx = nx
         qy = ny
@@ -275,6 +316,7 @@ def apf_point_sequence(
     seq = _PointSequence(np.asarray(start, dtype=np.float64).copy(), budget)
     memory = EscapeState(params, tuning)
     wall_follows = 0
+    run = [seq.q[None]]  # the points of the APF run since the last escape
     while True:
         if time.perf_counter() > deadline:
             return seq.outcome(False, "time_budget", wall_follows)
@@ -283,6 +325,7 @@ def apf_point_sequence(
         n, code = apf_steps(q[0], q[1], g[0], g[1], world.kernel, prm, crit, field, out)
         status = StepStatus(code)
         seq.add(out[1:n])
+        run.append(out[1:n])
         if status == StepStatus.REACHED:
             return seq.outcome(True, "", wall_follows)
         if seq.left == 0:
@@ -291,17 +334,48 @@ def apf_point_sequence(
             continue  # the buffer filled before the budget: step on from here
         if not escape:
             return seq.outcome(False, stuck_reason(world, seq.q, g, status, params.rho0), 0)
-        wf = _escape_by_wall(world, seq.q, g, params, tuning, memory)
+        wf = _escape(world, seq.q, g, params, tuning, memory, np.vstack(run))
+        run = []
         wall_follows += 1
         if len(wf.points) == 0 and not wf.left:
             return seq.outcome(False, wf.reason or "blocked", wall_follows)
         seq.add(wf.points)
+        run.append(seq.q[None])
         if wf.left and float(np.hypot(*(seq.q - g))) <= 1e-9:  # the final approach reached it
             return seq.outcome(True, "", wall_follows)
         if not wf.left:
             return seq.outcome(False, _lap_reason(world, seq, g, wf, params), wall_follows)
         if seq.left == 0:
             return seq.outcome(False, "max_steps", wall_follows)
+
+
+def _map_known(world: WorldView) -> bool:
+    """A known map: obstacle shapes and the border, no sensed points."""
+    return world.has_geometry and world.border and len(world.points) == 0
+
+
+def _escape(
+    world: WorldView,
+    q: np.ndarray,
+    goal: np.ndarray,
+    params: Params,
+    tuning: Tuning,
+    memory: EscapeState,
+    track: np.ndarray,
+) -> WallFollowResult:
+    """The escape from the stop ``q``: on a known map with rules ``"ours"`` along
+    the geodesic (:mod:`apf_mujoco.planning.geodesic`; ``track``: the APF run
+    that ended at ``q``), else -- and where the geodesic grid does not connect
+    ``q`` to the goal -- by wall-following (Fig. 7)."""
+    if tuning.rules == "ours" and tuning.enabled("geodesic_escape") and _map_known(world):
+        esc = memory.begin(q, float(np.hypot(*(q - goal))), world.clearance(q))
+        way = geodesic_escape(world, q, goal, params, tuning, memory.avoid, track)
+        if way is not None:
+            memory.chose(esc, 0, "geodesic")
+            if float(np.hypot(*(way.points[-1] - goal))) > 1e-9:
+                memory.left_at(way.points[-1])
+            return WallFollowResult(way.points, way.left, 0)
+    return _escape_by_wall(world, q, goal, params, tuning, memory)
 
 
 def _escape_by_wall(

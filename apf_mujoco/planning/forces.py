@@ -108,6 +108,36 @@ def tangential_direction(nx, ny, ax, ay, side):
 
 
 @njit(cache=True)
+def _repulsion(
+    rho, nx, ny, kind, goal_clearance, side, ax, ay, rho_g, eta, rho0, d_ob, d_gr, field
+):
+    """One obstacle's term of the net force: ``(acts, fx, fy, side)``.
+
+    ``acts`` is False when the obstacle adds nothing (beyond ``rho0``, or its
+    repulsion vanished, eqs. (19)-(20)); ``side`` is its tangent side memory
+    afterwards (0 beyond ``rho0``).
+    """
+    if rho >= rho0:
+        return False, 0.0, 0.0, 0
+    if field & REPULSION_VANISHING and repulsion_vanishes(goal_clearance, rho_g, d_ob, d_gr):
+        return False, 0.0, 0.0, side
+    m = repulsive_magnitude(rho, eta, rho0)
+    if field & TANGENTIAL_REPULSION and kind != FACE and nx * ax + ny * ay < 0.0:
+        # attraction presses the robot onto a vertex or a circle: turn the
+        # repulsion to the tangent instead of pushing straight back (Figs. 5-6)
+        tx, ty, side = tangential_direction(nx, ny, ax, ay, side)
+        return True, m * tx, m * ty, side
+    return True, m * nx, m * ny, side
+
+
+@njit(cache=True)
+def _attraction(qx, qy, gx, gy, k, d, field):
+    if field & SATURATED_ATTRACTION:
+        return improved_attractive_force(qx, qy, gx, gy, k, d)
+    return attractive_force(qx, qy, gx, gy, k)
+
+
+@njit(cache=True)
 def net_force(
     qx,
     qy,
@@ -133,33 +163,84 @@ def net_force(
     0 gives the traditional APF (eqs. (4), (8), (12)); ``IMPROVED_FIELD`` the
     improved one (eqs. (16), (20) and Figs. 5-6); other masks leave remedies out.
     """
-    if field & SATURATED_ATTRACTION:
-        fx, fy = improved_attractive_force(qx, qy, gx, gy, k, d)
-    else:
-        fx, fy = attractive_force(qx, qy, gx, gy, k)
+    fx, fy = _attraction(qx, qy, gx, gy, k, d, field)
     ax = fx
     ay = fy
     rho_g = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
     for i in range(features.shape[0]):
-        rho = features[i, 0]
-        if rho >= rho0:
-            sides[i] = 0
-            continue
-        if field & REPULSION_VANISHING and repulsion_vanishes(
-            goal_clearances[i], rho_g, d_ob, d_gr
-        ):
-            continue
-        m = repulsive_magnitude(rho, eta, rho0)
-        nx = features[i, 1]
-        ny = features[i, 2]
-        if field & TANGENTIAL_REPULSION and features[i, 3] != FACE and nx * ax + ny * ay < 0.0:
-            # attraction presses the robot onto a vertex or a circle: turn the
-            # repulsion to the tangent instead of pushing straight back (Figs. 5-6)
-            tx, ty, side = tangential_direction(nx, ny, ax, ay, sides[i])
-            sides[i] = side
-            fx += m * tx
-            fy += m * ty
-        else:
-            fx += m * nx
-            fy += m * ny
+        acts, rx, ry, sides[i] = _repulsion(
+            features[i, 0],
+            features[i, 1],
+            features[i, 2],
+            features[i, 3],
+            goal_clearances[i],
+            sides[i],
+            ax,
+            ay,
+            rho_g,
+            eta,
+            rho0,
+            d_ob,
+            d_gr,
+            field,
+        )
+        if acts:
+            fx += rx
+            fy += ry
+    return fx, fy
+
+
+@njit(cache=True)
+def net_force_rows(
+    qx,
+    qy,
+    gx,
+    gy,
+    idx,
+    features,
+    m,
+    goal_clearances,
+    sides,
+    k,
+    d,
+    eta,
+    rho0,
+    d_ob,
+    d_gr,
+    field,
+):
+    """:func:`net_force` from the rows of the obstacles near ``q`` only.
+
+    ``features[:m]`` are the rows of :func:`~apf_mujoco.planning.geometry.near_features`
+    for the obstacles ``idx[:m]`` (ascending; ``goal_clearances`` and ``sides``
+    are indexed by obstacle). The result is :func:`net_force`'s to the bit when
+    every obstacle left out is beyond ``rho0`` (it adds nothing there; its side
+    memory must be cleared by the caller, as :func:`net_force` clears it): the
+    same terms are added in the same order.
+    """
+    fx, fy = _attraction(qx, qy, gx, gy, k, d, field)
+    ax = fx
+    ay = fy
+    rho_g = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
+    for r in range(m):
+        i = idx[r]
+        acts, rx, ry, sides[i] = _repulsion(
+            features[r, 0],
+            features[r, 1],
+            features[r, 2],
+            features[r, 3],
+            goal_clearances[i],
+            sides[i],
+            ax,
+            ay,
+            rho_g,
+            eta,
+            rho0,
+            d_ob,
+            d_gr,
+            field,
+        )
+        if acts:
+            fx += rx
+            fy += ry
     return fx, fy

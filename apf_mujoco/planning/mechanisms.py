@@ -27,6 +27,9 @@ MECHANISMS: dict[str, str] = {
     "leave_memory": "never leave a wall again near an earlier leave point (ours)",
     "visible_sides": "sensed rules (a)-(b): go to the side in sensing range, Fig. 8(a)-(b)",
     "moving_tendency": "sensed rule (c): keep the tendency of the last five moves, Fig. 8(c)-(e)",
+    "geodesic_escape": "rules ours, known map: escape along the way to the goal on the map",
+    "walk_back": "rules ours: walk back along the APF run to where the way to the goal is shorter",
+    "loop_erasure": "rules ours: erase loops of the APF points before RS",
 }
 
 #: Bits of the compiled force kernels (:func:`apf_mujoco.planning.forces.net_force`).

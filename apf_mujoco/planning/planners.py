@@ -17,7 +17,6 @@ once when it does not (the traditional baseline does not look).
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import time
 from collections.abc import Sequence
@@ -28,7 +27,7 @@ import numpy as np
 from apf_mujoco.planning.apf import apf_point_sequence
 from apf_mujoco.planning.bidirectional import OneWayPlan, bidirectional
 from apf_mujoco.planning.geometry import polyline_length
-from apf_mujoco.planning.regression_search import regression_search
+from apf_mujoco.planning.regression_search import erase_loops, regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
 from apf_mujoco.planning.world import WorldView
 
@@ -131,8 +130,26 @@ def _one_way(
     out = apf_point_sequence(
         world, start, goal, params, improved=True, escape=True, tuning=tuning, deadline=deadline
     )
-    path = regression_search(out.points, world, params.D0) if rs else out.points
+    path = shortcut(out.points, world, params, tuning) if rs else out.points
     return OneWayPlan(out.points, path, out.success, out.reason, out.wall_follows)
+
+
+def rs_clearance(params: Params, tuning: Tuning) -> float:
+    """The clearance RS keeps: ``D0`` (Section 3.4); with rules ``"ours"`` less
+    ``tuning.rs_tolerance_fraction`` of it, so that points on the wall followed at
+    exactly ``D0`` -- and the chords of its rounded corners -- stay connectable."""
+    if tuning.rules == "paper":
+        return params.D0
+    return params.D0 * (1.0 - tuning.rs_tolerance_fraction)
+
+
+def shortcut(points: np.ndarray, world: WorldView, params: Params, tuning: Tuning) -> np.ndarray:
+    """RS of the APF points (Section 3.4); with rules ``"ours"`` their loops
+    erased first (:func:`~apf_mujoco.planning.regression_search.erase_loops`)."""
+    if tuning.rules == "ours" and tuning.enabled("loop_erasure"):
+        keep = 1.0 - tuning.rs_tolerance_fraction
+        points = erase_loops(points, world, params.D0, tuning.loop_erasure_radius, keep)
+    return regression_search(points, world, rs_clearance(params, tuning))
 
 
 def _plan_one_way(world, s, g, params, tuning, planner) -> tuple[OneWayPlan, str]:
@@ -174,6 +191,8 @@ def plan(
         raise PlannerError(f"tuning: expected a Tuning, got {type(tuning).__name__}")
     s = check_point("start", start, world)
     g = check_point("goal", goal, world)
+    if not _warmed:
+        warm_up()  # compile the kernels before the time budget starts
     t0 = time.perf_counter()
     one, which = _plan_one_way(world, s, g, params, tuning or Tuning(), planner)
     ms = (time.perf_counter() - t0) * 1e3
@@ -182,11 +201,19 @@ def plan(
     )
 
 
-@functools.cache
+_warmed = False
+
+
 def warm_up() -> None:
     """Load the compiled kernels (numba) once -- the one-shot planners' and the
     sensed-world ones of the replanner -- so that the first timed plan is not
-    charged with it. Cheap after the first run (the machine code is cached)."""
+    charged with it (:func:`plan` calls it before its first plan: compiling on
+    a fresh install takes a minute, which must not eat a plan's time budget).
+    Cheap after the first run (the machine code is cached)."""
+    global _warmed
+    if _warmed:
+        return
+    _warmed = True
     from apf_mujoco.planning.replanning import warm_up_sensed
     from apf_mujoco.planning.scenario import Box, Cylinder
 

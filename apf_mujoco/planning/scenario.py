@@ -382,6 +382,10 @@ class Params:
     step: float = 0.1  # APF step length
 
 
+#: The rule sets of :attr:`Tuning.rules`.
+RULE_SETS: tuple[str, ...] = ("ours", "paper")
+
+
 class TuningError(ValueError):
     """A tuning value out of its range; the message names ``tuning.<field>``."""
 
@@ -461,14 +465,39 @@ class Tuning:
     #: reason ``time_budget``.
     plan_time_budget_s: float = 60.0
 
+    # Known maps, rules "ours" (:mod:`apf_mujoco.planning.geodesic`).
+    #: RS (Section 3.4) accepts a shortcut whose clearance falls short of D0 by
+    #: at most this fraction of D0: points on the wall followed at exactly D0,
+    #: and the chords of its rounded corners, stay connectable.
+    rs_tolerance_fraction: float = 0.02
+    #: Cell size (m) of the grid the geodesic (the way to the goal on the map) is
+    #: measured on; coarser in big worlds (at most ``geodesic_max_cells`` cells).
+    geodesic_cell: float = 0.1
+    geodesic_max_cells: int = 400_000
+    #: The geodesic's price of going closer than D0 to a wall: a move at
+    #: clearance ``c < D0`` costs ``1 + clearance_cost * (D0 - c) / D0`` times its length.
+    clearance_cost: float = 1.0
+    #: Before RS, a later point of the APF sequence within this distance (m) of
+    #: an earlier one cuts the loop in between (where the chord keeps clear).
+    loop_erasure_radius: float = 1.0
+
+    #: Rule set: ``"ours"`` (default) or ``"paper"`` -- the paper's rules alone
+    #: (Fig. 7's shorter side, greedy RS at exactly D0), as this package had them
+    #: before the known-map rules (``--rules paper``).
+    rules: str = "ours"
+
     #: Mechanisms switched off (ablation studies): names of
     #: :data:`apf_mujoco.planning.mechanisms.MECHANISMS`.
     without: frozenset[str] = frozenset()
 
     def __post_init__(self) -> None:
         self._check_without()
+        if not isinstance(self.rules, str) or self.rules not in RULE_SETS:
+            raise TuningError(
+                f"tuning.rules: must be one of {', '.join(RULE_SETS)}, got {_short(self.rules)}"
+            )
         for f in dataclasses.fields(self):
-            if f.name == "without":
+            if f.name in ("without", "rules"):
                 continue
             v = getattr(self, f.name)
             name = f"tuning.{f.name}"
@@ -890,8 +919,8 @@ class _Checker:
         names = [f.name for f in dataclasses.fields(Tuning)]
         data = self.mapping(value, "tuning", (), names)
         for key, v in data.items():
-            if key == "without":
-                continue  # a list of names, checked by Tuning
+            if key in ("without", "rules"):
+                continue  # a list of names / a name, checked by Tuning
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise self.fail(f"tuning.{key}", f"must be a number, got {_describe(v)}")
         try:

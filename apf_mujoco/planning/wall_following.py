@@ -28,7 +28,7 @@ import shapely
 from numba import njit
 from shapely.geometry import LineString, MultiPolygon, Point
 
-from apf_mujoco.planning.geometry import BOUNDARY_TOL, obstacle_features, segment_clearance
+from apf_mujoco.planning.geometry import BOUNDARY_TOL, nearest_feature, segment_clearance
 from apf_mujoco.planning.perception import Scan, visible_sides
 from apf_mujoco.planning.scenario import Tuning
 from apf_mujoco.planning.world import WorldView
@@ -257,12 +257,9 @@ _CONTOUR_BLOCKED = int(ContourEnd.BLOCKED)
 
 @njit(cache=True)
 def _nearest(qx, qy, w, feats):
-    obstacle_features(qx, qy, w, feats)
-    k = 0
-    for i in range(1, feats.shape[0]):
-        if feats[i, 0] < feats[k, 0]:
-            k = i
-    return feats[k, 0], feats[k, 1], feats[k, 2]
+    """``(clearance, nx, ny)`` of the nearest obstacle (``feats``: working memory
+    of (n_obstacles, 4)); only the obstacles near ``q`` are looked at."""
+    return nearest_feature(qx, qy, w, feats)
 
 
 @njit(cache=True)

@@ -16,6 +16,7 @@ Knowledge levels (paper Sections 4.4-4.6, SCENARIO.md):
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -59,6 +60,33 @@ def _pack_circles(circles: Sequence[Cylinder]) -> np.ndarray:
     return out
 
 
+#: Packed shapes of recent views, by the identity of their (immutable) tuples: a
+#: replanner makes a view per control step with the same shapes and new points,
+#: and the kernels' index of those shapes is then reused too.
+_PACKED: OrderedDict = OrderedDict()
+_PACKED_KEPT = 16
+
+
+def _packed_shapes(
+    boxes: Sequence[Box], circles: Sequence[Cylinder]
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(_pack_boxes(boxes), _pack_circles(circles))``, the same arrays for the
+    same tuples (recent ones are kept)."""
+    cacheable = type(boxes) is tuple and type(circles) is tuple
+    key = (id(boxes), id(circles))
+    if cacheable:
+        hit = _PACKED.get(key)
+        if hit is not None and hit[0] is boxes and hit[1] is circles:
+            _PACKED.move_to_end(key)
+            return hit[2], hit[3]
+    packed = _pack_boxes(boxes), _pack_circles(circles)
+    if cacheable:
+        _PACKED[key] = (boxes, circles, *packed)  # holding the tuples keeps their ids unique
+        while len(_PACKED) > _PACKED_KEPT:
+            _PACKED.popitem(last=False)
+    return packed
+
+
 def shape_polygon(shape: Box | Cylinder, grow: float = 0.0) -> Polygon:
     """Shapely polygon of an obstacle grown by ``grow`` (the C-space obstacle for ``grow=r``)."""
     if isinstance(shape, Cylinder):
@@ -98,9 +126,10 @@ class WorldView:
         grp.setflags(write=False)
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "groups", grp)
+        boxes, circles = _packed_shapes(self.boxes, self.circles)
         kernel = kernel_world(
-            _pack_boxes(self.boxes),
-            _pack_circles(self.circles),
+            boxes,
+            circles,
             pts,
             grp,
             self.size,
@@ -197,7 +226,26 @@ class WorldView:
 
     # -- polygons (shapely) -------------------------------------------------
     def obstacle_polygons(self, grow: float) -> list[Polygon]:
-        polys = [shape_polygon(s, grow) for s in (*self.boxes, *self.circles)]
+        """The obstacles grown by ``grow`` (boxes, circles, then sensed points):
+        :func:`shape_polygon` of each shape, built all at once from the packed
+        arrays (the same corners, to the bit, as :meth:`Box.corners`)."""
+        polys: list[Polygon] = []
+        if len(self.boxes):
+            b = self.kernel.boxes
+            hx, hy, c, s = b[:, 2:3], b[:, 3:4], b[:, 4:5], b[:, 5:6]
+            lx = np.hstack([-hx, hx, hx, -hx])  # Box.corners: from local (-x, -y), CCW
+            ly = np.hstack([-hy, -hy, hy, hy])
+            xy = np.stack([b[:, 0:1] + c * lx - s * ly, b[:, 1:2] + s * lx + c * ly], axis=-1)
+            rect = shapely.polygons(xy)
+            if grow > 0:
+                rect = shapely.buffer(rect, grow, quad_segs=CIRCLE_QUAD_SEGS)
+            polys.extend(rect.tolist())
+        if len(self.circles):
+            k = self.kernel.circles
+            discs = shapely.buffer(
+                shapely.points(k[:, :2]), k[:, 2] + grow, quad_segs=CIRCLE_QUAD_SEGS
+            )
+            polys.extend(discs.tolist())
         if len(self.points):
             polys.extend(shapely.buffer(shapely.points(self.points), grow, quad_segs=4))
         return polys

@@ -1,0 +1,555 @@
+"""The way to the goal on a known map: the geodesic escape (rules ``"ours"``).
+
+The paper escapes a local minimum by following the blocking wall on its
+*shorter side* -- the side with the shorter way round to where the line
+robot->goal leaves that obstacle (Section 3.3, Fig. 7) -- and leaves it "until
+it escapes from the local minima". On the maps users bring (mazes, rooms,
+dense grids) that side is measured on the wrong thing: the shorter way round
+one obstacle is often the longer way to the goal, and the walls that touch the
+border form one ring whose far end is the far side of the map.
+
+With a known map we measure the side on the map itself. The *geodesic* -- the
+shortest way from the stop to the goal that keeps the wall clearance -- runs
+along the walls on the side that is shorter to the goal, and it leaves each
+wall where the way to the goal leaves it. The escape follows it, and hands
+back to the APF where the way leaves its last wall: from there the way to the
+goal is the straight line, which is what the APF follows. The geodesic is
+measured on a grid (:func:`geodesic_field`: clearances of the cell centres,
+then Dijkstra from the goal over 16 neighbours, which keeps the metric within
+3 % of Euclidean) and pulled taut on the exact geometry (the regression search
+of Section 3.4, with ``tuning.rs_tolerance_fraction``), so its points are
+checked against the true obstacles, never against the grid. Where the grid
+does not connect the stop to the goal (a passage narrower than its cells) the
+escape is the paper's wall-following.
+
+``--rules paper`` never calls this module.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from apf_mujoco.planning.geometry import _box_feature, segment_clearance
+from apf_mujoco.planning.scenario import Params, Tuning
+from apf_mujoco.planning.world import WorldView
+
+__all__ = ["GeodesicField", "geodesic_escape", "geodesic_field", "geodesic_way"]
+
+#: The 16 moves of the grid search: (di, dj), and the two cells a knight's move
+#: passes through (which must be free too).
+_MOVES = np.array(
+    [
+        (1, 0),
+        (-1, 0),
+        (0, 1),
+        (0, -1),
+        (1, 1),
+        (1, -1),
+        (-1, 1),
+        (-1, -1),
+        (2, 1),
+        (2, -1),
+        (-2, 1),
+        (-2, -1),
+        (1, 2),
+        (1, -2),
+        (-1, 2),
+        (-1, -2),
+    ],
+    dtype=np.int64,
+)
+
+
+@njit(cache=True)
+def _clearance_grid(boxes, circles, W, H, r, h, nx, ny, cap):
+    """C-space clearance of every cell centre, capped at ``cap`` (only obstacles
+    within ``cap`` of a cell are looked at: time in proportion to their area)."""
+    clr = np.empty((ny, nx))
+    for j in range(ny):
+        y = (j + 0.5) * h
+        for i in range(nx):
+            x = (i + 0.5) * h
+            clr[j, i] = min(min(min(x, W - x), min(y, H - y)) - r, cap)
+    reach = cap + r + h
+    for b in range(boxes.shape[0]):
+        c = abs(boxes[b, 4])
+        s = abs(boxes[b, 5])
+        ex = c * boxes[b, 2] + s * boxes[b, 3] + reach
+        ey = s * boxes[b, 2] + c * boxes[b, 3] + reach
+        i0 = max(0, int((boxes[b, 0] - ex) // h))
+        i1 = min(nx - 1, int((boxes[b, 0] + ex) // h))
+        j0 = max(0, int((boxes[b, 1] - ey) // h))
+        j1 = min(ny - 1, int((boxes[b, 1] + ey) // h))
+        for j in range(j0, j1 + 1):
+            y = (j + 0.5) * h
+            for i in range(i0, i1 + 1):
+                d, _, _, _ = _box_feature((i + 0.5) * h, y, boxes[b])
+                if d - r < clr[j, i]:
+                    clr[j, i] = d - r
+    for k in range(circles.shape[0]):
+        cx = circles[k, 0]
+        cy = circles[k, 1]
+        R = circles[k, 2]
+        e = R + reach
+        i0 = max(0, int((cx - e) // h))
+        i1 = min(nx - 1, int((cx + e) // h))
+        j0 = max(0, int((cy - e) // h))
+        j1 = min(ny - 1, int((cy + e) // h))
+        for j in range(j0, j1 + 1):
+            y = (j + 0.5) * h
+            for i in range(i0, i1 + 1):
+                x = (i + 0.5) * h
+                d = math.sqrt((x - cx) ** 2 + (y - cy) ** 2) - R - r
+                if d < clr[j, i]:
+                    clr[j, i] = d
+    return clr
+
+
+@njit(cache=True, inline="always")
+def _heap_push(keys, vals, size, key, val):
+    """Push ``(key, val)`` onto the binary min-heap in ``keys``/``vals[:size]``."""
+    i = size
+    while i > 0:
+        parent = (i - 1) >> 1
+        if keys[parent] <= key:
+            break
+        keys[i] = keys[parent]
+        vals[i] = vals[parent]
+        i = parent
+    keys[i] = key
+    vals[i] = val
+    return size + 1
+
+
+@njit(cache=True, inline="always")
+def _heap_pop(keys, vals, size):
+    """Remove the heap's least entry (read it from ``keys[0], vals[0]`` first)."""
+    size -= 1
+    key = keys[size]
+    val = vals[size]
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and keys[c + 1] < keys[c]:
+            c += 1
+        if keys[c] >= key:
+            break
+        keys[i] = keys[c]
+        vals[i] = vals[c]
+        i = c
+    keys[i] = key
+    vals[i] = val
+    return size
+
+
+@njit(cache=True)
+def _dijkstra(free, cost_factor, seeds, seed_dist, h, moves):
+    """Geodesic distance of every free cell to the goal (through ``seeds``, the
+    cells that see the goal, at ``seed_dist``) and each cell's next cell. A move
+    costs its length times the mean ``cost_factor`` of its two cells; a diagonal
+    or knight's move needs the cells it passes through free as well."""
+    ny, nx = free.shape
+    pad = 2
+    W = nx + 2 * pad
+    ok = np.zeros((ny + 2 * pad) * W, dtype=np.bool_)  # padded: no bounds checks
+    fac = np.ones(ok.shape[0])
+    for j in range(ny):
+        for i in range(nx):
+            p = (j + pad) * W + i + pad
+            ok[p] = free[j, i]
+            fac[p] = cost_factor[j, i]
+    nm = moves.shape[0]
+    delta = np.empty(nm, dtype=np.int64)
+    via1 = np.zeros(nm, dtype=np.int64)  # flat offsets of the cells passed through
+    via2 = np.zeros(nm, dtype=np.int64)
+    length = np.empty(nm)
+    for m in range(nm):
+        di = moves[m, 0]
+        dj = moves[m, 1]
+        delta[m] = dj * W + di
+        length[m] = 0.5 * h * math.sqrt(di * di + dj * dj)
+        si = 1 if di > 0 else -1
+        sj = 1 if dj > 0 else -1
+        if abs(di) == 1 and abs(dj) == 1:
+            via1[m] = di
+            via2[m] = dj * W
+        elif abs(di) == 2:
+            via1[m] = si
+            via2[m] = si + dj * W
+        elif abs(dj) == 2:
+            via1[m] = sj * W
+            via2[m] = sj * W + di
+    # A bucket queue of width h, the least move cost (factors >= 1): a move from
+    # a cell in bucket b lands in bucket b + 1 or later, so the cells of one
+    # bucket cannot improve each other and settling bucket after bucket is exact
+    # Dijkstra. A move spans at most 5 buckets: 8 slots are used in a ring.
+    n_slots = 8
+    dist = np.full(ok.shape[0], np.inf)
+    nxt = np.full(ok.shape[0], -1, dtype=np.int64)
+    done = np.zeros(ok.shape[0], dtype=np.bool_)
+    head = np.full(n_slots, -1, dtype=np.int64)
+    cap = 4 * nx * ny + seeds.shape[0] + 16
+    e_node = np.empty(cap, dtype=np.int64)
+    e_next = np.empty(cap, dtype=np.int64)
+    n_entries = 0
+    live = 0
+    cur = -1
+    for k in range(seeds.shape[0]):
+        j, i = divmod(seeds[k], nx)
+        c = (j + pad) * W + i + pad
+        if seed_dist[k] < dist[c]:
+            dist[c] = seed_dist[k]
+    first = np.inf
+    for k in range(seeds.shape[0]):
+        j, i = divmod(seeds[k], nx)
+        first = min(first, dist[(j + pad) * W + i + pad])
+    cur = int(first / h)
+    for k in range(seeds.shape[0]):
+        j, i = divmod(seeds[k], nx)
+        c = (j + pad) * W + i + pad
+        b = int(dist[c] / h)
+        if b - cur >= n_slots:  # the seeds are within 2.5 cells: cannot happen
+            b = cur + n_slots - 1
+        slot = b % n_slots
+        e_node[n_entries] = c
+        e_next[n_entries] = head[slot]
+        head[slot] = n_entries
+        n_entries += 1
+        live += 1
+    while live > 0:
+        slot = cur % n_slots
+        e = head[slot]
+        head[slot] = -1
+        while e >= 0:
+            c = e_node[e]
+            e = e_next[e]
+            live -= 1
+            if done[c]:
+                continue
+            done[c] = True
+            d = dist[c]
+            fc = fac[c]
+            for m in range(nm):
+                cc = c + delta[m]
+                if done[cc] or not (ok[cc] and ok[c + via1[m]] and ok[c + via2[m]]):
+                    continue
+                nd = d + length[m] * (fc + fac[cc])
+                if nd < dist[cc]:
+                    dist[cc] = nd
+                    nxt[cc] = c
+                    b = max(int(nd / h), cur + 1)
+                    if n_entries == cap:
+                        cap *= 2
+                        grown = np.empty(cap, dtype=np.int64)
+                        grown[:n_entries] = e_node[:n_entries]
+                        e_node = grown
+                        grown = np.empty(cap, dtype=np.int64)
+                        grown[:n_entries] = e_next[:n_entries]
+                        e_next = grown
+                    s2 = b % n_slots
+                    e_node[n_entries] = cc
+                    e_next[n_entries] = head[s2]
+                    head[s2] = n_entries
+                    n_entries += 1
+                    live += 1
+        cur += 1
+    out_d = np.empty(nx * ny)
+    out_n = np.empty(nx * ny, dtype=np.int64)
+    for j in range(ny):
+        for i in range(nx):
+            p = (j + pad) * W + i + pad
+            out_d[j * nx + i] = dist[p]
+            q = nxt[p]
+            if q < 0:
+                out_n[j * nx + i] = -1
+            else:
+                qj, qi = divmod(q, W)
+                out_n[j * nx + i] = (qj - pad) * nx + qi - pad
+    return out_d, out_n
+
+
+@njit(cache=True)
+def _compact(keys, vals, size, dist):
+    """Drop the heap's stale entries (a cell pushed again since) and rebuild it."""
+    live_k = np.empty(size)
+    live_v = np.empty(size, dtype=np.int64)
+    m = 0
+    for k in range(size):
+        if keys[k] == dist[vals[k]]:
+            live_k[m] = keys[k]
+            live_v[m] = vals[k]
+            m += 1
+    size = 0
+    for k in range(m):
+        size = _heap_push(keys, vals, size, live_k[k], live_v[k])
+    return size
+
+
+@njit(cache=True)
+def _pull_taut(pts, clr, D0, keep_fraction, w):
+    """Greedy shortcuts of the grid way ``pts`` (RS, Section 3.4): a chord may
+    replace a stretch of the way when it keeps ``keep_fraction`` of the clearance
+    the stretch had (at most ``D0``; ``clr`` per point). Indices of the kept points."""
+    n = pts.shape[0]
+    idx = np.empty(max(n, 1), dtype=np.int64)
+    idx[0] = 0
+    m = 1
+    a = 0
+    while a < n - 1:
+        j = a + 1
+        low = min(D0, clr[a], clr[j])
+        while j + 1 < n:
+            need = min(low, clr[j + 1])
+            c = segment_clearance(pts[a, 0], pts[a, 1], pts[j + 1, 0], pts[j + 1, 1], w)
+            if c < keep_fraction * need:
+                break
+            low = need
+            j += 1
+        idx[m] = j
+        m += 1
+        a = j
+    return idx[:m]
+
+
+@njit(cache=True)
+def _near_cells(px, py, radius, free, h, w, min_clear):
+    """Free cells within ``radius`` of ``p`` whose centre ``p`` reaches by a
+    straight segment of clearance >= ``min_clear``; and their distances."""
+    ny, nx = free.shape
+    i0 = max(0, int((px - radius) // h))
+    i1 = min(nx - 1, int((px + radius) // h))
+    j0 = max(0, int((py - radius) // h))
+    j1 = min(ny - 1, int((py + radius) // h))
+    cells = np.empty(max(0, (i1 - i0 + 1) * (j1 - j0 + 1)), dtype=np.int64)
+    dists = np.empty(cells.shape[0])
+    m = 0
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            if not free[j, i]:
+                continue
+            cx = (i + 0.5) * h
+            cy = (j + 0.5) * h
+            dd = math.sqrt((cx - px) ** 2 + (cy - py) ** 2)
+            if dd > radius or segment_clearance(px, py, cx, cy, w) < min_clear:
+                continue
+            cells[m] = j * nx + i
+            dists[m] = dd
+            m += 1
+    return cells[:m], dists[:m]
+
+
+@dataclass(frozen=True, eq=False)
+class GeodesicField:
+    """Geodesic distances to ``goal`` on a grid of cell size ``h``, and each
+    cell's next cell towards it. ``clearance`` is the C-space clearance of each
+    cell centre (capped at ``D0``); cells below ``margin`` are not free."""
+
+    goal: np.ndarray
+    h: float
+    margin: float
+    clearance: np.ndarray  # (ny, nx)
+    free: np.ndarray  # (ny, nx) bool
+    dist: np.ndarray  # (ny * nx,), inf where the goal is not reached
+    next_cell: np.ndarray  # (ny * nx,) int, -1 at the cells that see the goal
+
+    def centres(self, cells: np.ndarray) -> np.ndarray:
+        nx = self.free.shape[1]
+        j, i = np.divmod(np.asarray(cells, dtype=np.int64), nx)
+        return np.column_stack([(i + 0.5) * self.h, (j + 0.5) * self.h])
+
+    def entry(self, world: WorldView, q: np.ndarray) -> int:
+        """The cell through which ``q`` joins the grid: of the free cells ``q``
+        reaches in a straight line, the one with the shortest way on; -1 if none."""
+        reach = 2.5 * self.h + max(0.0, self.margin - world.clearance(q))
+        qx, qy = float(q[0]), float(q[1])
+        cells, d = _near_cells(qx, qy, reach, self.free, self.h, world.kernel, 0.0)
+        if len(cells) == 0:
+            return -1
+        total = d + self.dist[cells]
+        k = int(np.argmin(total))
+        return int(cells[k]) if math.isfinite(total[k]) else -1
+
+    def cells_to_goal(self, c: int) -> np.ndarray:
+        out = [c]
+        while self.next_cell[out[-1]] >= 0:
+            out.append(int(self.next_cell[out[-1]]))
+        return np.asarray(out, dtype=np.int64)
+
+
+def _grid_shape(world: WorldView, tuning: Tuning) -> tuple[float, int, int]:
+    W, H = world.size
+    h = max(tuning.geodesic_cell, math.sqrt(W * H / tuning.geodesic_max_cells))
+    return h, math.ceil(W / h), math.ceil(H / h)
+
+
+def geodesic_field(
+    world: WorldView, goal: Sequence[float], params: Params, tuning: Tuning
+) -> GeodesicField | None:
+    """The :class:`GeodesicField` to ``goal`` (memoised per world view), or
+    ``None`` when no free cell sees the goal.
+
+    A move costs its length times ``1 + tuning.clearance_cost * (D0 - c) / D0``
+    where its clearance ``c`` is below ``D0``: the way keeps ``D0`` from the walls
+    where that is cheap, and goes closer -- down to ``tuning.min_wall_offset`` --
+    where keeping it would be a detour (gaps narrower than the robot plus ``2 D0``).
+    """
+    g = np.asarray(goal, dtype=np.float64)
+    h, nx, ny = _grid_shape(world, tuning)
+    D0 = params.D0
+    margin = max(tuning.min_wall_offset, 0.0)
+    key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost)
+    memo = world.memo("geodesic")
+    if key in memo:
+        return memo[key]
+    k = world.kernel
+    clr = _clearance_grid(k.boxes, k.circles, k.width, k.height, k.radius, h, nx, ny, D0)
+    free = clr >= margin
+    factor = 1.0 + tuning.clearance_cost * np.clip((D0 - clr) / D0, 0.0, 1.0)
+    seeds, seed_d = _near_cells(float(g[0]), float(g[1]), 2.5 * h + D0, free, h, k, 0.0)
+    field = None
+    if len(seeds):
+        dist, nxt = _dijkstra(free, factor, seeds, seed_d, h, _MOVES)
+        field = GeodesicField(g, h, margin, clr, free, dist, nxt)
+    memo[key] = field
+    return field
+
+
+def geodesic_way(
+    world: WorldView, q: Sequence[float], goal: Sequence[float], params: Params, tuning: Tuning
+) -> np.ndarray | None:
+    """The geodesic from ``q`` to ``goal`` as a taut polyline (its vertices where
+    the way turns round a wall), or ``None`` when the grid does not connect them."""
+    qa = np.asarray(q, dtype=np.float64)
+    g = np.asarray(goal, dtype=np.float64)
+    field = geodesic_field(world, g, params, tuning)
+    if field is None:
+        return None
+    c = field.entry(world, qa)
+    if c < 0:
+        return None
+    cells = field.cells_to_goal(c)
+    pts = np.vstack([qa[None], field.centres(cells), g[None]])
+    nx = field.free.shape[1]
+    j, i = np.divmod(cells, nx)
+    clr = np.concatenate([[world.clearance(qa)], field.clearance[j, i], [world.clearance(g)]])
+    keep = 1.0 - tuning.rs_tolerance_fraction
+    return pts[_pull_taut(pts, clr, params.D0, keep, world.kernel)]
+
+
+@dataclass(frozen=True)
+class GeodesicEscape:
+    """Points of one geodesic escape (from the first step after the stop), and
+    whether it ended by leaving the way (else it reached the goal)."""
+
+    points: np.ndarray
+    left: bool
+
+
+def geodesic_escape(
+    world: WorldView,
+    q: Sequence[float],
+    goal: Sequence[float],
+    params: Params,
+    tuning: Tuning,
+    avoid: np.ndarray,
+    track: np.ndarray | None = None,
+) -> GeodesicEscape | None:
+    """Follow the geodesic from the stop ``q`` in steps of ``params.step`` and
+    leave where it leaves its last wall: past its last turning point, where the
+    way to the goal is a straight line out of every obstacle's repulsion
+    (clearance >= ``rho0``, eq. (8)), so the APF follows exactly that line. Never
+    leaves within ``tuning.avoid_radius`` of an earlier leave point (``avoid``);
+    then it follows the way to the goal itself. ``None``: the grid does not
+    connect ``q`` to the goal (use the paper's wall-following).
+
+    ``track``, the APF run that ended at ``q`` (first point first): where the
+    way to the goal from an earlier point of it is shorter than going on from
+    ``q`` -- the APF walked into a pocket -- the escape walks back along the
+    track to that point first (the loop erasure before RS then cuts the spur).
+    """
+    back = _walk_back(world, q, goal, params, tuning, track)
+    start = back[-1] if len(back) else np.asarray(q, dtype=np.float64)
+    way = geodesic_way(world, start, goal, params, tuning)
+    if way is None:
+        return None
+    pts = _walk(way, params.step)
+    if len(back):
+        pts = np.vstack([np.asarray(q, dtype=np.float64)[None], back[:-1], pts])
+    if len(pts) < 2 or world.path_clearances(pts).min() <= 0.0:
+        return None
+    # index in ``pts`` of the last turning point of the way
+    last_turn = _last_vertex_index(way, params.step) + len(back)
+    g = np.asarray(goal, dtype=np.float64)
+    for i in range(max(1, last_turn), len(pts) - 1):
+        p = pts[i]
+        if float(np.hypot(*(p - g))) <= params.step:
+            break
+        if len(avoid) and float(np.hypot(*(avoid - p).T).min()) <= tuning.avoid_radius:
+            continue
+        if world.segment_clearance(p, g) >= params.rho0:
+            return GeodesicEscape(pts[1 : i + 1], True)
+    return GeodesicEscape(pts[1:], True)
+
+
+#: Walk back along the track only when that saves more than this fraction of the way.
+_WALK_BACK_GAIN = 0.02
+
+
+def _walk_back(
+    world: WorldView,
+    q: Sequence[float],
+    goal: Sequence[float],
+    params: Params,
+    tuning: Tuning,
+    track: np.ndarray | None,
+) -> np.ndarray:
+    """The track from ``q`` back to the point of it with the shortest way to the
+    goal counted from the track's start (``track[k]`` ... ``track[0]``, reversed
+    order, ending at that point); empty when going on from ``q`` is as short."""
+    if track is None or len(track) < 3 or not tuning.enabled("walk_back"):
+        return np.zeros((0, 2))
+    field = geodesic_field(world, goal, params, tuning)
+    if field is None:
+        return np.zeros((0, 2))
+    ny, nx = field.free.shape
+    i = np.clip((track[:, 0] / field.h).astype(np.int64), 0, nx - 1)
+    j = np.clip((track[:, 1] / field.h).astype(np.int64), 0, ny - 1)
+    here = field.dist[j * nx + i] + np.hypot(*(track - field.centres(j * nx + i)).T)
+    walked = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))])
+    total = walked + here
+    k = int(np.argmin(total))
+    if not math.isfinite(total[-1]):
+        return np.zeros((0, 2)) if not math.isfinite(total[k]) else track[k:-1][::-1]
+    if k >= len(track) - 2 or total[k] >= (1.0 - _WALK_BACK_GAIN) * total[-1]:
+        return np.zeros((0, 2))
+    return track[k:-1][::-1]
+
+
+def _walk(way: np.ndarray, step: float) -> np.ndarray:
+    """Points every ``step`` along the polyline ``way``, keeping its vertices."""
+    out = [way[:1]]
+    for a, b in itertools.pairwise(way):
+        L = float(np.hypot(*(b - a)))
+        k = max(1, math.ceil(L / step - 1e-9))
+        t = (np.arange(1, k + 1) / k)[:, None]
+        out.append(a + (b - a) * t)
+    return np.vstack(out)
+
+
+def _last_vertex_index(way: np.ndarray, step: float) -> int:
+    """Index in :func:`_walk` ``(way, step)`` of the way's last interior vertex (0 if none)."""
+    if len(way) <= 2:
+        return 0
+    idx = 0
+    for a, b in itertools.pairwise(way[:-1]):
+        L = float(np.hypot(*(b - a)))
+        idx += max(1, math.ceil(L / step - 1e-9))
+    return idx

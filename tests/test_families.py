@@ -1,0 +1,241 @@
+"""The seeded world families (apf_mujoco.bench.families) and their benchmark
+(apf_mujoco.bench.family_benchmark): determinism, solvable cases, obstacle counts,
+round trips through the scenario files; the benchmark's records, and that it counts
+a colliding path as a failure. Planner quality on the families is tested elsewhere."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from apf_mujoco.bench import families as fam
+from apf_mujoco.bench import family_benchmark as fb
+from apf_mujoco.bench.families import (
+    FAMILIES,
+    GenerationError,
+    expected_obstacles,
+    family_scenario,
+)
+from apf_mujoco.bench.scenario_writer import write_scenario
+from apf_mujoco.planning.scenario import Box, Cylinder, load_scenario
+from apf_mujoco.planning.world import WorldView
+
+SIZE = 20.0
+CASES = 3
+
+
+@pytest.fixture(scope="module")
+def worlds() -> dict[str, object]:
+    """One small world per family (seed 1), built once."""
+    return {f: family_scenario(f, size=SIZE, seed=1, n_cases=CASES) for f in FAMILIES}
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_family(family: str, worlds: dict, tmp_path) -> None:
+    scn = worlds[family]
+    # deterministic under the seed; another seed gives another world
+    assert family_scenario(family, size=SIZE, seed=1, n_cases=CASES) == scn
+    other = family_scenario(family, size=SIZE, seed=2, n_cases=CASES)
+    assert other.obstacles != scn.obstacles
+    # the documented obstacle count
+    lo, hi = expected_obstacles(family, SIZE)
+    assert lo <= len(scn.obstacles) <= hi, (len(scn.obstacles), lo, hi)
+    assert scn.world_size == (SIZE, SIZE)
+    assert len(scn.cases) == CASES
+    # every case valid (SCENARIO.md, plus the margin) and solvable, far apart
+    world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+    r = scn.robot.radius
+    margin = fam.COMMON_OPTIONS["margin"]
+    for case in scn.cases:
+        for p in (case.start, case.goal):
+            assert r <= p[0] <= SIZE - r and r <= p[1] <= SIZE - r
+            assert world.clearance(p) >= margin - 1e-9
+        assert world.connected(case.start, case.goal)
+        assert math.dist(case.start, case.goal) >= 0.5 * SIZE - 1e-9
+    # round trip through the file format
+    for name in ("w.yaml", "w.json"):
+        path = write_scenario(scn, tmp_path / name)
+        back = load_scenario(path)
+        assert dataclasses.replace(back, source=scn.source) == scn
+
+
+def test_family_shapes(worlds: dict) -> None:
+    """What each family is made of."""
+    kinds = {f: {type(o) for o in worlds[f].obstacles} for f in FAMILIES}
+    assert kinds["forest"] == {Cylinder}
+    assert kinds["maze"] == kinds["rooms"] == kinds["grid"] == {Box}
+    assert kinds["paper_like"] == {Box, Cylinder}
+    # the maze fills the world and its walls are thin; the forest keeps its gap
+    walls = worlds["maze"].obstacles
+    assert all(min(b.size) == pytest.approx(0.15) for b in walls)
+    assert max(max(b.size) for b in walls) > SIZE / 4  # collinear pieces merged
+    trees = worlds["forest"].obstacles
+    c = np.array([t.center for t in trees])
+    rad = np.array([t.radius for t in trees])
+    gap = np.hypot(*(c[:, None] - c[None]).transpose(2, 0, 1)) - rad[:, None] - rad[None]
+    np.fill_diagonal(gap, np.inf)
+    assert gap.min() >= 2 * (0.2 + 0.2) - 1e-9
+    world = WorldView.from_shapes((SIZE, SIZE), 0.2, trees)
+    assert world.free_space(0.0).geom_type == "Polygon"  # passable everywhere
+
+
+def test_options_change_the_world() -> None:
+    a = family_scenario("maze", size=SIZE, seed=0, n_cases=1)
+    b = family_scenario("maze", size=SIZE, seed=0, n_cases=1, loops=0.3)
+    wall = [sum(max(o.size) for o in s.obstacles) for s in (a, b)]
+    assert wall[1] < 0.85 * wall[0]  # about 30 % of the inner walls knocked out
+    dense = family_scenario("grid", size=SIZE, seed=0, n_cases=1, density=0.3)
+    sparse = family_scenario("grid", size=SIZE, seed=0, n_cases=1, density=0.1)
+    assert len(dense.obstacles) > len(sparse.obstacles)
+    trees = family_scenario("forest", size=SIZE, seed=0, n_cases=1, density=5.0)
+    assert len(trees.obstacles) == 20
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "named"),
+    [
+        ({"family": "swamp"}, "family"),
+        ({"family": "maze", "size": 2.0}, "size"),
+        ({"family": "maze", "seed": -1}, "seed"),
+        ({"family": "maze", "n_cases": 0}, "n_cases"),
+        ({"family": "maze", "robot_radius": 0.0}, "robot_radius"),
+        ({"family": "maze", "wall_width": 0.1}, "wall_width"),
+        ({"family": "grid", "density": 0.9}, "density"),
+        ({"family": "forest", "min_gap": 0.3}, "min_gap"),
+        ({"family": "forest", "radius": (0.5, 0.1)}, "radius"),
+        ({"family": "rooms", "door_width": 0.3}, "door_width"),
+        ({"family": "maze", "corridor_width": 15.0}, "corridor_width"),
+        ({"family": "paper_like", "knowledge": "psychic"}, "knowledge"),
+    ],
+)
+def test_bad_arguments_are_named(kwargs: dict, named: str) -> None:
+    kwargs = dict(kwargs)
+    family = kwargs.pop("family")
+    with pytest.raises(GenerationError, match=named):
+        family_scenario(family, **kwargs)
+
+
+def test_command_lines(tmp_path, capsys) -> None:
+    from apf_mujoco.bench import random_worlds
+
+    out = tmp_path / "rooms.yaml"
+    assert random_worlds.main([str(out), "--family", "rooms", "--cases", "2", "--seed", "4"]) == 0
+    expected = family_scenario("rooms", seed=4, n_cases=2)
+    assert dataclasses.replace(load_scenario(out), source="") == dataclasses.replace(
+        expected, source=""
+    )
+    assert random_worlds.main([str(out), "--family", "rooms", "--size", "20", "30"]) == 2
+    assert "square" in capsys.readouterr().err
+    out2 = tmp_path / "forest.json"
+    argv = ["--family", "forest", "--seed", "3", "--out", str(out2), "-o", "density=5"]
+    assert fam.main(argv) == 0
+    assert len(load_scenario(out2).obstacles) == 20
+    assert fam.main(["--family", "forest", "--out", str(out2), "-o", "densty=5"]) == 2
+    assert "densty" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------- benchmark
+
+
+def test_path_clearance_is_independent_and_exact() -> None:
+    scn = family_scenario("paper_like", size=SIZE, seed=0, n_cases=1)
+    wall = dataclasses.replace(
+        scn, obstacles=(Box((10.0, 10.0), (1.0, 4.0)), Cylinder((4.0, 4.0), 1.0))
+    )
+    r = wall.robot.radius
+    through = np.array([[5.0, 10.0], [15.0, 10.0]])
+    assert fb.path_clearance(wall, through) < 0
+    ok, reason, _ = fb.judge_path(wall, through[0], through[-1], through)
+    assert (ok, reason) == (False, "collision")
+    past = np.array([[8.0, 14.0], [12.0, 14.0]])  # 2 m above the box
+    assert fb.path_clearance(wall, past) == pytest.approx(2.0 - r)
+    near_disc = np.array([[1.0, 6.0], [7.0, 6.0]])  # 2 m from the centre
+    assert fb.path_clearance(wall, near_disc) == pytest.approx(1.0 - r)
+    ok, reason, _ = fb.judge_path(wall, (1.0, 6.0), (7.0, 5.0), near_disc)
+    assert (ok, reason) == (False, "bad_path")  # does not reach the goal
+
+
+def test_visibility_shortest_path_round_a_disc() -> None:
+    world = WorldView.from_shapes((10.0, 10.0), 0.2, [Cylinder((5.0, 5.0), 1.0)])
+    res = fb.visibility_shortest_path(world, (2.0, 5.0), (8.0, 5.0))
+    R, d = 1.2, 3.0  # C-space radius, centre distance of start and goal
+    exact = 2 * math.sqrt(d * d - R * R) + R * (math.pi - 2 * math.acos(R / d))
+    assert exact * (1 - 1e-3) <= res.length <= exact + 1e-9
+    assert np.allclose(res.path[0], (2.0, 5.0)) and np.allclose(res.path[-1], (8.0, 5.0))
+    straight = fb.visibility_shortest_path(world, (1.0, 1.0), (9.0, 1.0))
+    assert straight.length == pytest.approx(8.0)
+    walled = WorldView.from_shapes((10.0, 10.0), 0.2, [Box((5.0, 5.0), (0.4, 10.0))])
+    assert not fb.visibility_shortest_path(walled, (2.0, 5.0), (8.0, 5.0)).reachable
+
+
+def test_benchmark_records_and_collisions(monkeypatch) -> None:
+    """One tiny world; our planner replaced by one that drives straight through walls."""
+    from apf_mujoco.planning import planners
+
+    scn = family_scenario("maze", size=SIZE, seed=0, n_cases=1)
+    case = scn.cases[0]
+    straight = np.array([case.start, case.goal])
+    assert fb.path_clearance(scn, straight) < 0  # through the maze's walls
+
+    def through_walls(scenario, case, planner="improved-apf-rs", **_):
+        path = np.array([case.start, case.goal], dtype=float)
+        return planners.PlanResult(planner, True, "", path, path, 1.0)
+
+    cfg = fb.FamilyBenchConfig(
+        families=("maze",),
+        sizes=(SIZE,),
+        seeds=(0,),
+        cases=1,
+        planners=("improved-apf-rs",),
+        ompl_time_limit=0.2,
+        workers=1,
+        warm_up=False,  # nothing timed is asserted: spare the compilation
+    )
+    monkeypatch.setattr(planners, "plan_case", through_walls)
+    data = fb.run_family_benchmark(cfg)
+    assert set(data) == {"config", "meta", "worlds", "records", "summary"}
+    rules = fb.rule_sets()
+    ours = [r for r in data["records"] if r["kind"] == "ours"]
+    assert len(ours) == len(rules)
+    fields = {
+        "family",
+        "size",
+        "seed",
+        "world",
+        "case",
+        "planner",
+        "kind",
+        "rules",
+        "success",
+        "claimed_success",
+        "reason",
+        "collided",
+        "min_clearance_m",
+        "length_m",
+        "optimal_m",
+        "ratio",
+        "plan_time_ms",
+        "solvable",
+    }
+    for rec in data["records"]:
+        assert fields <= set(rec), fields - set(rec)
+        assert (rec["family"], rec["size"], rec["seed"], rec["case"]) == ("maze", SIZE, 0, "c1")
+        assert rec["solvable"] is True
+        assert rec["optimal_m"] > math.dist(case.start, case.goal)  # walls in the way
+    for rec in ours:
+        assert rec["claimed_success"] and not rec["success"]
+        assert rec["collided"] and rec["reason"] == "collision"
+        assert rec["min_clearance_m"] < 0 and math.isnan(rec["ratio"])
+    peers = [r for r in data["records"] if r["kind"] == "ompl"]
+    assert len(peers) == (2 if data["meta"]["ompl_available"] else 0)
+    for rec in peers:
+        if rec["success"]:
+            assert rec["min_clearance_m"] >= -fb.COLLISION_TOLERANCE
+            assert rec["ratio"] >= 1 - 1e-9
+    row = next(r for r in data["summary"] if r["kind"] == "ours")
+    assert (row["successes"], row["solvable"], row["collisions"]) == (0, 1, 1)
+    table = fb.family_markdown(data)
+    assert table.startswith("| family |") and "0 / 1 (1 collided)" in table

@@ -1,0 +1,98 @@
+"""The geodesic of the rules ``ours``: the compiled grid search against a
+plain-Python reference, and the way it gives on small maps."""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+import pytest
+
+from apf_mujoco.planning import geodesic
+from apf_mujoco.planning.geometry import polyline_length
+from apf_mujoco.planning.scenario import Box, Cylinder, Params, Tuning
+from apf_mujoco.planning.world import WorldView
+
+
+def _reference_dijkstra(free, factor, seeds, seed_dist, h):
+    """Textbook Dijkstra over the same 16-neighbour moves (heapq, no tricks)."""
+    ny, nx = free.shape
+    dist = np.full(nx * ny, np.inf)
+    heap = []
+    for c, d in zip(seeds, seed_dist, strict=True):
+        if d < dist[c]:
+            dist[c] = d
+            heapq.heappush(heap, (d, int(c)))
+    while heap:
+        d, c = heapq.heappop(heap)
+        if d > dist[c]:
+            continue
+        j, i = divmod(c, nx)
+        for di, dj in geodesic._MOVES:
+            ii, jj = i + di, j + dj
+            if not (0 <= ii < nx and 0 <= jj < ny and free[jj, ii]):
+                continue
+            passes = []
+            if abs(di) == 1 and abs(dj) == 1:
+                passes = [(i + di, j), (i, j + dj)]
+            elif abs(di) == 2:
+                s = 1 if di > 0 else -1
+                passes = [(i + s, j), (i + s, jj)]
+            elif abs(dj) == 2:
+                s = 1 if dj > 0 else -1
+                passes = [(i, j + s), (ii, j + s)]
+            if not all(0 <= a < nx and 0 <= b < ny and free[b, a] for a, b in passes):
+                continue
+            nd = d + 0.5 * h * math.hypot(di, dj) * (factor[j, i] + factor[jj, ii])
+            cc = jj * nx + ii
+            if nd < dist[cc]:
+                dist[cc] = nd
+                heapq.heappush(heap, (nd, cc))
+    return dist
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_grid_search_equals_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    ny, nx = rng.integers(3, 40, size=2)
+    free = rng.random((ny, nx)) > rng.uniform(0.0, 0.4)
+    factor = 1.0 + rng.random((ny, nx)) * (seed % 2)
+    cells = np.flatnonzero(free.ravel())
+    seeds = rng.choice(cells, size=min(3, len(cells)), replace=False).astype(np.int64)
+    seed_dist = rng.uniform(0.0, 0.2, size=len(seeds))
+    h = 0.1
+    dist, nxt = geodesic._dijkstra(free, factor, seeds, seed_dist, h, geodesic._MOVES)
+    ref = _reference_dijkstra(free, factor, seeds, seed_dist, h)
+    assert np.array_equal(np.isfinite(dist), np.isfinite(ref))
+    fin = np.isfinite(ref)
+    np.testing.assert_allclose(dist[fin], ref[fin], rtol=1e-12, atol=1e-12)
+    # every reached cell's next cell is one move closer, down to a seed
+    for c in np.flatnonzero(fin):
+        if nxt[c] >= 0:
+            assert dist[nxt[c]] < dist[c]
+        else:
+            assert c in seeds
+
+
+def test_way_round_a_wall_is_near_the_shortest_and_keeps_clear():
+    world = WorldView.from_shapes((10.0, 10.0), 0.2, [Box((5.0, 5.0), (6.0, 0.3))])
+    q, g = np.array([5.0, 7.0]), np.array([5.0, 3.0])
+    way = geodesic.geodesic_way(world, q, g, Params(), Tuning())
+    assert way is not None
+    assert np.allclose(way[0], q) and np.allclose(way[-1], g)
+    # round one end of the wall: 2 * hypot(3.55, 2) at clearance 0 is the optimum
+    best = 2 * math.hypot(3.0 + 0.15 + 0.2, 2.0)
+    assert best < polyline_length(way) < 1.08 * best
+    assert world.path_clearances(way).min() >= 0.0
+
+
+def test_no_way_to_a_walled_in_goal():
+    ring = [
+        Box((5.0, 6.0), (2.4, 0.2)),
+        Box((5.0, 4.0), (2.4, 0.2)),
+        Box((4.0, 5.0), (0.2, 2.2)),
+        Box((6.0, 5.0), (0.2, 2.2)),
+    ]
+    world = WorldView.from_shapes((10.0, 10.0), 0.2, [*ring, Cylinder((8.0, 8.0), 0.3)])
+    assert geodesic.geodesic_way(world, (1.0, 1.0), (5.0, 5.0), Params(), Tuning()) is None
