@@ -57,7 +57,8 @@ from apf_mujoco.planning.scenario import (
 SECONDS_PER_INPUT = 5.0
 MEMORY_PER_INPUT = 1 << 30  # bytes of address space
 CORPUS_MEMORY = 1 << 30
-CORPUS_TIMEOUT = 20.0  # s; the inputs once took 118 s and 271 s
+CORPUS_TIMEOUT = 90.0  # s: a hang guard, not a speed target (the inputs once took 118 s and 271 s;
+# the 15 MB ones take 15-30 s here, most of it parsing the file twice)
 
 FUZZ = settings(
     max_examples=150,
