@@ -188,6 +188,17 @@ def _check_options(args: argparse.Namespace) -> None:
             ffmpeg.get_ffmpeg_exe()
         except RuntimeError as e:  # imageio-ffmpeg without its bundled binary
             raise UsageError(f"--video needs an ffmpeg executable: {_one_line(e)}") from None
+    if getattr(args, "viewer", False):
+        from apf_mujoco.sim.viewer import display_problem  # no MuJoCo import
+
+        if args.video:
+            raise UsageError(
+                "--viewer and --video cannot be used together (the window and the offscreen "
+                "video would each need OpenGL at once); record with --video, then play the MP4"
+            )
+        problem = display_problem()
+        if problem:
+            raise UsageError(problem)
 
 
 def _input_file(scenario_arg: str) -> Path:
@@ -304,38 +315,91 @@ def _video_paths(template: str, cases) -> dict[str, str]:
     return videos
 
 
-def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str]) -> list:
-    """Drive every case in MuJoCo (recording those in ``videos``); ``(case, result)`` pairs."""
-    from tqdm import tqdm
+def _open_viewer(scenario, case, args: argparse.Namespace):
+    """``--viewer``: the scene of ``case`` and a window showing it, or :class:`UsageError`
+    (no window could open) before anything of the case is simulated."""
+    from apf_mujoco.sim.scene import build_scene
+    from apf_mujoco.sim.viewer import LiveViewer, ViewerError
+
+    scene = build_scene(scenario, case)
+    try:
+        live = LiveViewer(
+            scene,
+            planner=args.planner,
+            camera=args.camera,
+            show_rays=args.rays,
+            speed=args.viewer_speed,
+            fps=args.fps,
+        )
+    except ViewerError as e:
+        raise UsageError(str(e)) from None
+    return scene, live
+
+
+def _drive_case(scenario, case, args: argparse.Namespace, video: str | None, show: bool | None):
+    """One case of :func:`drive_cases`: its observers (progress, video, viewer), the
+    episode, and the observers closed (a video kept only when the episode ended)."""
+    import contextlib
 
     from apf_mujoco.sim.episode import run_episode
+    from apf_mujoco.sim.progress import EpisodeProgress, chain_observers
 
-    results = []
-    bar = tqdm(
-        cases, desc="cases", unit="case", disable=None if len(cases) > 1 else True, leave=False
-    )
-    for case in bar:
-        bar.set_postfix_str(case.name)
-        kw = dict(seed=args.seed)
-        if case.name in videos:
-            from apf_mujoco.sim.render import record_episode
+    with contextlib.ExitStack() as stack:
+        observers = [
+            stack.enter_context(
+                EpisodeProgress(case.name, enabled=show, time_limit=case.time_limit)
+            )
+        ]
+        if video is not None:
+            from apf_mujoco.sim.render import VideoObserver
 
-            res = record_episode(
-                scenario,
-                case,
-                videos[case.name],
-                args.planner,
+            recorder = VideoObserver(
+                video,
                 width=args.width,
                 height=args.height,
                 fps=args.fps,
                 camera=args.camera,
                 show_rays=args.rays,
-                **kw,
+                progress=False,  # shown above
+                planner=args.planner,
             )
-        else:
-            res = run_episode(scenario, case, args.planner, **kw)
-        results.append((case, res))
-    bar.close()
+            observers.append(stack.enter_context(recorder))
+        scene = None
+        if getattr(args, "viewer", False):
+            scene, live = _open_viewer(scenario, case, args)
+            observers.append(stack.enter_context(live))
+        return run_episode(
+            scenario,
+            case,
+            args.planner,
+            seed=args.seed,
+            scene=scene,
+            observer=chain_observers(*observers),
+        )
+
+
+def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str]) -> list:
+    """Drive every case in MuJoCo (recording those in ``videos``, showing each live
+    with ``--viewer``); ``(case, result)`` pairs.
+
+    Unless ``--no-progress``, stderr shows the cases done and each episode's
+    simulated time against its expected length (planned path / robot speed;
+    :class:`~apf_mujoco.sim.progress.EpisodeProgress`): a bar on a terminal,
+    a plain line every few seconds otherwise.
+    """
+    # The first import of MuJoCo happens here (PyOpenGL keeps the importing frames
+    # alive): the observers live in _drive_case's frame, never in this one.
+    import apf_mujoco.sim.episode  # noqa: F401
+    from apf_mujoco.sim.progress import Progress
+
+    show = False if getattr(args, "no_progress", False) else None
+    results = []
+    with Progress("cases", len(cases), "cases", enabled=show if len(cases) > 1 else False) as bar:
+        for done, case in enumerate(cases):
+            bar.set_postfix(case.name)
+            res = _drive_case(scenario, case, args, videos.get(case.name), show)
+            results.append((case, res))
+            bar.update_to(done + 1)
     return results
 
 
@@ -392,6 +456,19 @@ def _whole_number(lo: int, hi: int, *, even: bool = False):
         return v
 
     return parse
+
+
+def _speed_factor(text: str) -> float:
+    """An argparse ``type``: a finite number >= 0 (``--viewer-speed``)."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if not (math.isfinite(v) and v >= 0.0):
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number >= 0 (1: real time, 0: as fast as possible), got {text!r}"
+        )
+    return v
 
 
 class _Parser(argparse.ArgumentParser):
@@ -475,6 +552,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plan_command(sub)
     _add_run_command(sub)
     _add_import_map_command(sub)
+    from apf_mujoco.bench.sweep import add_sweep_commands
+
+    add_sweep_commands(sub, HelpFormatter)  # sweep, sweep-summary
     # commands with parsers of their own (their --help lists their options)
     for name, (_, text) in DELEGATED.items():
         sub.add_parser(name, help=text, add_help=False)
@@ -570,7 +650,8 @@ def _add_run_command(sub) -> None:
         "--camera",
         choices=CAMERAS,
         default="top_down",
-        help="video camera: the whole world from above, or one following the robot",
+        help="video camera (and the viewer's): the whole world from above, or one following "
+        "the robot",
     )
     ru.add_argument(
         "--width",
@@ -590,9 +671,29 @@ def _add_run_command(sub) -> None:
         "--fps",
         type=_whole_number(fps_lo, fps_hi),
         default=30,
-        help=f"video frames per simulated second, {fps_lo}..{fps_hi}",
+        help=f"video frames (--viewer: window updates) per simulated second, {fps_lo}..{fps_hi}",
     )
     ru.add_argument("--rays", action="store_true", help="draw the rangefinder rays and hits")
+    ru.add_argument(
+        "--viewer",
+        action="store_true",
+        help="show each case live in MuJoCo's viewer window, with the plan, the driven path, "
+        "the robot and the target drawn in (needs a display; headless, use --video instead)",
+    )
+    ru.add_argument(
+        "--viewer-speed",
+        type=_speed_factor,
+        default=1.0,
+        metavar="FACTOR",
+        help="--viewer: simulated seconds shown per wall-clock second (1: real time, 0: as "
+        "fast as possible); slower planning and physics run as fast as they can",
+    )
+    ru.add_argument(
+        "--no-progress",
+        action="store_true",
+        help="no progress on stderr (otherwise a bar on a terminal, else a line every few "
+        "seconds: simulated time against the expected episode length)",
+    )
     ru.add_argument(
         "--seed",
         type=int,

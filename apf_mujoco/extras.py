@@ -18,6 +18,8 @@ EXTRAS: dict[str, str] = {
     "video": "MP4 videos (imageio-ffmpeg)",
     "plot": "PNG/JPEG/PDF/SVG figures (matplotlib)",
     "bench": "peer planners and the exact optimum (ompl, extremitypathfinder)",
+    "rl": "the Gymnasium environment apf_mujoco/OmniNav-v0 (gymnasium)",
+    "cluster": "sweeps on a Ray cluster (ray)",
 }
 
 

@@ -20,7 +20,8 @@ checks that both give the same paths, to the bit:
 2. **random worlds** of :func:`apf_mujoco.bench.random_worlds.random_scenario`
    (its obstacle density, 0.08 per m^2);
 3. **free space**: building the free-space polygons
-   (:meth:`WorldView.free_space`) of a 5000-obstacle world;
+   (:meth:`WorldView.free_space`) of a 5000-obstacle world, with each merge
+   (the paper's rules: ``cascaded``; ours: ``components``);
 4. **replanning**: one :class:`~apf_mujoco.planning.replanning.Replanner` update
    per control step, as the MuJoCo episode makes them (72 rangefinder rays,
    simulated here without MuJoCo), in a 600-obstacle world, per knowledge level.
@@ -58,7 +59,7 @@ from apf_mujoco.planning.perception import simulate_scan
 from apf_mujoco.planning.planners import plan, warm_up
 from apf_mujoco.planning.replanning import Replanner
 from apf_mujoco.planning.scenario import Box, Cylinder, Params, Scenario, Tuning, scenario_from_dict
-from apf_mujoco.planning.world import WorldView
+from apf_mujoco.planning.world import MERGES, WorldView, merge_for
 
 ROBOT_RADIUS = 0.2
 
@@ -148,7 +149,7 @@ def _fmt(s: dict[str, float]) -> str:
 def compare(label, shapes, size, args, tuning, seed, separation=None) -> dict[str, Any]:
     """Index vs plain loops on one world: plan times and whether the paths agree."""
     world = build(size, shapes, index=True)
-    world.free_space(0.0)
+    world.free_space(0.0, merge=merge_for(tuning.rules))
     pairs = cases(world, args.cases, seed, separation)
     t_index, r_index = timed_plans(world, pairs, tuning, args.planner)
     calm = [t for t, r in zip(t_index, r_index, strict=True) if r.wall_follows == 0]
@@ -165,7 +166,7 @@ def compare(label, shapes, size, args, tuning, seed, separation=None) -> dict[st
     }
     if not args.no_brute and pairs and len(shapes) <= args.brute_max:
         plain = build(size, shapes, index=False)
-        plain.free_space(0.0)
+        plain.free_space(0.0, merge=merge_for(tuning.rules))
         k = min(len(pairs), args.brute_cases)
         t_brute, r_brute = timed_plans(plain, pairs[:k], tuning, args.planner)
         rec["brute_ms"] = stats(t_brute)
@@ -239,25 +240,29 @@ def section_random(args, tuning) -> list[dict[str, Any]]:
 def section_freespace(args) -> dict[str, Any]:
     n, size = args.freespace_obstacles, 100.0
     shapes = forest(7, n, size)
-    print(f"\n3. free-space polygons, {n} obstacles in {size:.0f} x {size:.0f} m")
+    print(
+        f"\n3. free-space polygons, {n} obstacles in {size:.0f} x {size:.0f} m "
+        "(best of the repeats; both merges side by side)"
+    )
     rec: dict[str, Any] = {"obstacles": n}
     for offset in (0.0, Params().D0):
-        times = []
-        for _ in range(args.freespace_repeats):
-            world = WorldView.from_shapes((size, size), ROBOT_RADIUS, shapes)
-            t0 = time.perf_counter()
-            polys = world.obstacle_polygons(ROBOT_RADIUS + offset)
-            t1 = time.perf_counter()
-            world.free_space(offset)
-            t2 = time.perf_counter()
-            times.append((t1 - t0, t2 - t0))
-        grow = min(t[0] for t in times)
-        whole = min(t[1] for t in times)
-        rec[f"offset_{offset:g}"] = {"polygons_s": grow, "free_space_s": whole}
-        print(
-            f"   offset {offset:.2f} m: {whole:.3f} s (of which the {len(polys)} grown "
-            f"polygons {grow:.3f} s, the rest shapely's union and difference)"
-        )
+        for merge in MERGES:
+            times = []
+            for _ in range(args.freespace_repeats):
+                world = WorldView.from_shapes((size, size), ROBOT_RADIUS, shapes)
+                t0 = time.perf_counter()
+                polys = world.obstacle_polygons(ROBOT_RADIUS + offset)
+                t1 = time.perf_counter()
+                world.free_space(offset, merge=merge)
+                t2 = time.perf_counter()
+                times.append((t1 - t0, t2 - t0))
+            grow = min(t[0] for t in times)
+            whole = min(t[1] for t in times)
+            rec[f"offset_{offset:g}_{merge}"] = {"polygons_s": grow, "free_space_s": whole}
+            print(
+                f"   offset {offset:.2f} m, merge {merge:<10}: {whole:.3f} s (of which the "
+                f"{len(polys)} grown polygons {grow:.3f} s, the rest the union and difference)"
+            )
     return rec
 
 

@@ -320,11 +320,12 @@ def _subparsers():
 
 def test_every_option_has_help_text():
     parser, subs = _subparsers()
-    for name, p in [("apf-mujoco", parser), ("plan", subs["plan"]), ("run", subs["run"])]:
+    own = ("plan", "run", "sweep", "sweep-summary")
+    for name, p in [("apf-mujoco", parser), *((n, subs[n]) for n in own)]:
         for action in p._actions:
             assert action.help, f"{name} {action.option_strings or action.dest} has no help"
         assert p.formatter_class is cli.HelpFormatter
-    assert set(subs) == {"plan", "run", "reproduce", "generate", "import-map"}
+    assert set(subs) == {"reproduce", "generate", "import-map", *own}
 
 
 def _help(argv, capsys) -> str:

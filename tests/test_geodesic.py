@@ -52,8 +52,12 @@ def _reference_dijkstra(free, factor, seeds, seed_dist, h):
     return dist
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_compiled_grid_search_equals_the_reference(seed):
+def _field(free, factor, seeds, seed_dist, h):
+    clearance = np.zeros(free.shape)
+    return geodesic.GeodesicField(np.zeros(2), h, 0.0, clearance, free, factor, seeds, seed_dist)
+
+
+def _random_grid(seed):
     rng = np.random.default_rng(seed)
     ny, nx = rng.integers(3, 40, size=2)
     free = rng.random((ny, nx)) > rng.uniform(0.0, 0.4)
@@ -61,18 +65,60 @@ def test_compiled_grid_search_equals_the_reference(seed):
     cells = np.flatnonzero(free.ravel())
     seeds = rng.choice(cells, size=min(3, len(cells)), replace=False).astype(np.int64)
     seed_dist = rng.uniform(0.0, 0.2, size=len(seeds))
+    return rng, free, factor, seeds, seed_dist
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_compiled_grid_search_equals_the_reference(seed):
+    _, free, factor, seeds, seed_dist = _random_grid(seed)
     h = 0.1
-    dist, nxt = geodesic._dijkstra(free, factor, seeds, seed_dist, h, geodesic._MOVES)
+    field = _field(free, factor, seeds, seed_dist, h)
+    every = np.arange(free.size)
+    field.settle(every)
+    dist = field.distances(every)
     ref = _reference_dijkstra(free, factor, seeds, seed_dist, h)
     assert np.array_equal(np.isfinite(dist), np.isfinite(ref))
     fin = np.isfinite(ref)
     np.testing.assert_allclose(dist[fin], ref[fin], rtol=1e-12, atol=1e-12)
     # every reached cell's next cell is one move closer, down to a seed
     for c in np.flatnonzero(fin):
-        if nxt[c] >= 0:
-            assert dist[nxt[c]] < dist[c]
-        else:
-            assert c in seeds
+        way = field.cells_to_goal(int(c))
+        assert way[-1] in seeds
+        assert np.all(np.diff(field.distances(way)) < 0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_stopped_and_resumed_searches_settle_exact_distances(seed):
+    """A search stopped once a few cells are settled has them at their true
+    distance; resumed for other cells, it is exact again; with a bound, every
+    cell nearer than it is settled."""
+    rng, free, factor, seeds, seed_dist = _random_grid(seed + 10)
+    h = 0.1
+    ref = _reference_dijkstra(free, factor, seeds, seed_dist, h)
+    reach = np.flatnonzero(np.isfinite(ref))
+    field = _field(free, factor, seeds, seed_dist, h)
+    every = np.arange(free.size)
+    for _ in range(3):
+        ask = rng.choice(reach, size=min(4, len(reach)), replace=False)
+        field.settle(ask)
+        np.testing.assert_allclose(field.distances(ask), ref[ask], rtol=1e-12, atol=1e-12)
+        settled = np.flatnonzero(np.isfinite(field.distances(every)))
+        np.testing.assert_allclose(field.distances(settled), ref[settled], rtol=1e-12, atol=1e-12)
+    bound = float(np.median(ref[reach]))
+    field.settle(reach, bound=bound)
+    near = reach[ref[reach] <= bound]
+    np.testing.assert_allclose(field.distances(near), ref[near], rtol=1e-12, atol=1e-12)
+
+
+def test_a_stop_near_the_goal_costs_only_the_cells_nearer_the_goal():
+    """In an open 40 x 40 m world (160 000 cells), a stop behind a 4 m wall
+    5 m from the goal settles the cells within its way to the goal, about 6.5 m
+    (a disc of some 13 000 cells), not the whole map."""
+    world = WorldView.from_shapes((40.0, 40.0), 0.2, [Box((20.0, 22.5), (4.0, 0.3))])
+    field = geodesic.geodesic_field(world, (20.0, 20.0), Params(), Tuning())
+    assert field is not None and field.settled == 0
+    assert field.entry(world, np.array([20.0, 25.0])) >= 0
+    assert 0 < field.settled < 0.12 * field.free.size
 
 
 def test_way_round_a_wall_is_near_the_shortest_and_keeps_clear():

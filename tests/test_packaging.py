@@ -18,7 +18,15 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = Path(apf_mujoco.__file__).resolve().parent
 
 #: Top-level modules of the extras and of what the core no longer needs.
-NOT_CORE = ("matplotlib", "imageio_ffmpeg", "ompl", "extremitypathfinder", "scipy")
+NOT_CORE = (
+    "matplotlib",
+    "imageio_ffmpeg",
+    "ompl",
+    "extremitypathfinder",
+    "scipy",
+    "gymnasium",
+    "ray",
+)
 #: Exactly what planning and simulation need (distribution names).
 CORE = {"mujoco", "numpy", "numba", "shapely", "pyyaml", "tqdm", "imageio"}
 

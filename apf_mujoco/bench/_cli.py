@@ -7,10 +7,12 @@ prints one line and returns exit code 2; ``--help`` shows every option's default
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
-__all__ = ["Parser", "UsageError", "int_at_least", "parse_args"]
+__all__ = ["Parser", "UsageError", "int_at_least", "no_sigint_in_workers", "parse_args"]
 
 
 class UsageError(Exception):
@@ -69,3 +71,19 @@ def int_at_least(minimum: int) -> Callable[[str], int]:
         return value
 
     return parse
+
+
+@contextlib.contextmanager
+def no_sigint_in_workers() -> Iterator[None]:
+    """Block SIGINT while the pool starts its workers: they inherit the blocked signal
+    and so a Ctrl-C (sent to the whole process group) never reaches one still
+    starting up, before the worker's initializer ignores it. The parent gets its
+    SIGINT as soon as the block ends."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)

@@ -87,7 +87,7 @@ from apf_mujoco.bench.families import FAMILIES, MAX_SIZE, MIN_SIZE, family_scena
 from apf_mujoco.bench.shortest_path import ShortestPath
 from apf_mujoco.output import OutputError, atomic_path, write_json
 from apf_mujoco.planning.scenario import Box, Cylinder, Scenario, Tuning
-from apf_mujoco.planning.world import CIRCLE_QUAD_SEGS, WorldView
+from apf_mujoco.planning.world import CIRCLE_QUAD_SEGS, MERGES, WorldView
 
 __all__ = [
     "COLLISION_TOLERANCE",
@@ -588,7 +588,9 @@ def _world_job(cfg: FamilyBenchConfig, family: str, size: float, seed: int) -> d
     gen_ms = (time.perf_counter() - t0) * 1e3
     world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
     t0 = time.perf_counter()
-    world.free_space(0.0)  # the planners' (and the optimum's) free-space polygons, untimed
+    # the free-space polygons of both rule sets' reachability checks and the optimum's, untimed
+    for merge in MERGES:
+        world.free_space(0.0, merge=merge)
     prep_ms = (time.perf_counter() - t0) * 1e3
     base = {"family": family, "size": float(size), "seed": int(seed), "world": scn.name}
     ompl = cfg.ompl and _ompl_ok()

@@ -95,7 +95,7 @@ import numpy as np
 
 from apf_mujoco import __version__, scenarios
 from apf_mujoco.bench import report
-from apf_mujoco.bench._cli import Parser, int_at_least, parse_args
+from apf_mujoco.bench._cli import Parser, int_at_least, no_sigint_in_workers, parse_args
 from apf_mujoco.bench.paper import (
     FIGURES,
     MOVING_PLANNERS,
@@ -480,7 +480,7 @@ def _run_jobs(jobs: Sequence[Job], workers: int, progress: bool) -> dict[Any, An
         ctx = multiprocessing.get_context("spawn")  # no forking of a threaded parent
         ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
         try:
-            with _no_sigint_in_workers():
+            with no_sigint_in_workers():
                 futures = {ex.submit(fn, *args): key for key, fn, args in jobs}
             for fut in as_completed(futures):
                 out[futures[fut]] = fut.result()
@@ -493,22 +493,6 @@ def _run_jobs(jobs: Sequence[Job], workers: int, progress: bool) -> dict[Any, An
         return out
     finally:
         bar.close()
-
-
-@contextlib.contextmanager
-def _no_sigint_in_workers() -> Iterator[None]:
-    """Block SIGINT while the pool starts its workers: they inherit the blocked signal
-    and so a Ctrl-C (sent to the whole process group) never reaches one still
-    starting up, before :func:`_worker_init` ignores it. The parent gets its
-    SIGINT as soon as the block ends."""
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:

@@ -111,137 +111,79 @@ def _clearance_grid(boxes, circles, W, H, r, h, nx, ny, cap):
     return clr
 
 
-@njit(cache=True, inline="always")
-def _heap_push(keys, vals, size, key, val):
-    """Push ``(key, val)`` onto the binary min-heap in ``keys``/``vals[:size]``."""
-    i = size
-    while i > 0:
-        parent = (i - 1) >> 1
-        if keys[parent] <= key:
-            break
-        keys[i] = keys[parent]
-        vals[i] = vals[parent]
-        i = parent
-    keys[i] = key
-    vals[i] = val
-    return size + 1
+def _move_tables(W: int, h: float, moves: np.ndarray):
+    """Flat offsets of the moves in a padded grid ``W`` cells wide, of the two
+    cells each passes through, and half their lengths (m)."""
+    di, dj = moves[:, 0], moves[:, 1]
+    delta = dj * W + di
+    si, sj = np.sign(di), np.sign(dj)
+    diag = (np.abs(di) == 1) & (np.abs(dj) == 1)
+    knight_i = np.abs(di) == 2
+    knight_j = np.abs(dj) == 2
+    via1 = np.where(diag, di, np.where(knight_i, si, np.where(knight_j, sj * W, 0)))
+    via2 = np.where(
+        diag, dj * W, np.where(knight_i, si + dj * W, np.where(knight_j, sj * W + di, 0))
+    )
+    length = 0.5 * h * np.hypot(di, dj)
+    return (
+        delta.astype(np.int64),
+        via1.astype(np.int64),
+        via2.astype(np.int64),
+        length.astype(np.float64),
+    )
 
 
-@njit(cache=True, inline="always")
-def _heap_pop(keys, vals, size):
-    """Remove the heap's least entry (read it from ``keys[0], vals[0]`` first)."""
-    size -= 1
-    key = keys[size]
-    val = vals[size]
-    i = 0
-    while True:
-        c = 2 * i + 1
-        if c >= size:
-            break
-        if c + 1 < size and keys[c + 1] < keys[c]:
-            c += 1
-        if keys[c] >= key:
-            break
-        keys[i] = keys[c]
-        vals[i] = vals[c]
-        i = c
-    keys[i] = key
-    vals[i] = val
-    return size
+#: Slots of the bucket queue's ring: a move spans at most 5 buckets (see :func:`_search`).
+_SLOTS = 8
 
 
 @njit(cache=True)
-def _dijkstra(free, cost_factor, seeds, seed_dist, h, moves):
-    """Geodesic distance of every free cell to the goal (through ``seeds``, the
-    cells that see the goal, at ``seed_dist``) and each cell's next cell. A move
-    costs its length times the mean ``cost_factor`` of its two cells; a diagonal
-    or knight's move needs the cells it passes through free as well."""
-    ny, nx = free.shape
-    pad = 2
-    W = nx + 2 * pad
-    ok = np.zeros((ny + 2 * pad) * W, dtype=np.bool_)  # padded: no bounds checks
-    fac = np.ones(ok.shape[0])
-    for j in range(ny):
-        for i in range(nx):
-            p = (j + pad) * W + i + pad
-            ok[p] = free[j, i]
-            fac[p] = cost_factor[j, i]
-    nm = moves.shape[0]
-    delta = np.empty(nm, dtype=np.int64)
-    via1 = np.zeros(nm, dtype=np.int64)  # flat offsets of the cells passed through
-    via2 = np.zeros(nm, dtype=np.int64)
-    length = np.empty(nm)
-    for m in range(nm):
-        di = moves[m, 0]
-        dj = moves[m, 1]
-        delta[m] = dj * W + di
-        length[m] = 0.5 * h * math.sqrt(di * di + dj * dj)
-        si = 1 if di > 0 else -1
-        sj = 1 if dj > 0 else -1
-        if abs(di) == 1 and abs(dj) == 1:
-            via1[m] = di
-            via2[m] = dj * W
-        elif abs(di) == 2:
-            via1[m] = si
-            via2[m] = si + dj * W
-        elif abs(dj) == 2:
-            via1[m] = sj * W
-            via2[m] = sj * W + di
-    # A bucket queue of width h, the least move cost (factors >= 1): a move from
-    # a cell in bucket b lands in bucket b + 1 or later, so the cells of one
-    # bucket cannot improve each other and settling bucket after bucket is exact
-    # Dijkstra. A move spans at most 5 buckets: 8 slots are used in a ring.
-    n_slots = 8
-    dist = np.full(ok.shape[0], np.inf)
-    nxt = np.full(ok.shape[0], -1, dtype=np.int64)
-    done = np.zeros(ok.shape[0], dtype=np.bool_)
-    head = np.full(n_slots, -1, dtype=np.int64)
-    cap = 4 * nx * ny + seeds.shape[0] + 16
-    e_node = np.empty(cap, dtype=np.int64)
-    e_next = np.empty(cap, dtype=np.int64)
-    n_entries = 0
-    live = 0
-    cur = -1
-    for k in range(seeds.shape[0]):
-        j, i = divmod(seeds[k], nx)
-        c = (j + pad) * W + i + pad
-        if seed_dist[k] < dist[c]:
-            dist[c] = seed_dist[k]
-    first = np.inf
-    for k in range(seeds.shape[0]):
-        j, i = divmod(seeds[k], nx)
-        first = min(first, dist[(j + pad) * W + i + pad])
-    cur = int(first / h)
-    for k in range(seeds.shape[0]):
-        j, i = divmod(seeds[k], nx)
-        c = (j + pad) * W + i + pad
-        b = int(dist[c] / h)
-        if b - cur >= n_slots:  # the seeds are within 2.5 cells: cannot happen
-            b = cur + n_slots - 1
-        slot = b % n_slots
-        e_node[n_entries] = c
-        e_next[n_entries] = head[slot]
-        head[slot] = n_entries
-        n_entries += 1
-        live += 1
-    while live > 0:
-        slot = cur % n_slots
+def _search(
+    ok, fac, dist, nxt, done, head, e_node, e_next, state, delta, via1, via2, length, h,
+    mark, stamp, targets, allowed, bound,
+):  # fmt: skip
+    """Go on with Dijkstra's search from the goal until at most ``allowed`` of
+    the ``targets`` (padded cells) are unsettled, or every cell within ``bound``
+    of the goal is settled, or nothing is left. A settled cell's ``dist`` is its
+    geodesic distance to the goal and ``nxt`` the cell one move closer; a
+    search stopped and resumed settles the cells in the order one search would.
+
+    A move costs its length times the mean ``fac`` of its two cells (>= 1); a
+    diagonal or knight's move needs the cells it passes through free as well.
+    The queue is a ring of buckets of width ``h``, the least move cost: a move
+    from a cell of bucket b lands in bucket b + 1 or later, so the cells of one
+    bucket cannot improve each other and settling bucket after bucket is exact.
+    A move costs at most ``0.5 h sqrt(5) * 4 < 5 h``: it spans at most 5 buckets.
+    ``state`` holds [current bucket, entries in use, live entries]. Returns the
+    entry lists (grown if needed)."""
+    cur, n_entries, live = state[0], state[1], state[2]
+    left = 0
+    for t in targets:
+        if not done[t] and mark[t] != stamp:
+            mark[t] = stamp
+            left += 1
+    cap = e_node.shape[0]
+    nm = delta.shape[0]
+    while live > 0 and left > allowed and cur * h <= bound:
+        slot = cur % _SLOTS
         e = head[slot]
         head[slot] = -1
-        while e >= 0:
+        while e >= 0 and left > allowed:
             c = e_node[e]
             e = e_next[e]
             live -= 1
             if done[c]:
                 continue
             done[c] = True
+            if mark[c] == stamp:
+                left -= 1
             d = dist[c]
             fc = fac[c]
-            for m in range(nm):
-                cc = c + delta[m]
-                if done[cc] or not (ok[cc] and ok[c + via1[m]] and ok[c + via2[m]]):
+            for mv in range(nm):
+                cc = c + delta[mv]
+                if done[cc] or not (ok[cc] and ok[c + via1[mv]] and ok[c + via2[mv]]):
                     continue
-                nd = d + length[m] * (fc + fac[cc])
+                nd = d + length[mv] * (fc + fac[cc])
                 if nd < dist[cc]:
                     dist[cc] = nd
                     nxt[cc] = c
@@ -254,43 +196,18 @@ def _dijkstra(free, cost_factor, seeds, seed_dist, h, moves):
                         grown = np.empty(cap, dtype=np.int64)
                         grown[:n_entries] = e_next[:n_entries]
                         e_next = grown
-                    s2 = b % n_slots
+                    s2 = b % _SLOTS
                     e_node[n_entries] = cc
                     e_next[n_entries] = head[s2]
                     head[s2] = n_entries
                     n_entries += 1
                     live += 1
+        if e >= 0:  # stopped inside the bucket: keep the rest of it for later
+            head[slot] = e
+            break
         cur += 1
-    out_d = np.empty(nx * ny)
-    out_n = np.empty(nx * ny, dtype=np.int64)
-    for j in range(ny):
-        for i in range(nx):
-            p = (j + pad) * W + i + pad
-            out_d[j * nx + i] = dist[p]
-            q = nxt[p]
-            if q < 0:
-                out_n[j * nx + i] = -1
-            else:
-                qj, qi = divmod(q, W)
-                out_n[j * nx + i] = (qj - pad) * nx + qi - pad
-    return out_d, out_n
-
-
-@njit(cache=True)
-def _compact(keys, vals, size, dist):
-    """Drop the heap's stale entries (a cell pushed again since) and rebuild it."""
-    live_k = np.empty(size)
-    live_v = np.empty(size, dtype=np.int64)
-    m = 0
-    for k in range(size):
-        if keys[k] == dist[vals[k]]:
-            live_k[m] = keys[k]
-            live_v[m] = vals[k]
-            m += 1
-    size = 0
-    for k in range(m):
-        size = _heap_push(keys, vals, size, live_k[k], live_v[k])
-    return size
+    state[0], state[1], state[2] = cur, n_entries, live
+    return e_node, e_next
 
 
 @njit(cache=True)
@@ -346,24 +263,135 @@ def _near_cells(px, py, radius, free, h, w, min_clear):
     return cells[:m], dists[:m]
 
 
-@dataclass(frozen=True, eq=False)
+@njit(cache=True)
+def _padded_grids(clr, margin, D0, cost, pad):
+    """From the cells' clearances: which are free (``clr >= margin``), and, padded
+    by ``pad`` blocked cells and flat, the same and each cell's cost factor
+    ``1 + cost * (D0 - c) / D0`` where its clearance ``c`` is below ``D0`` (one pass)."""
+    ny, nx = clr.shape
+    W = nx + 2 * pad
+    free = np.empty((ny, nx), dtype=np.bool_)
+    ok = np.zeros((ny + 2 * pad) * W, dtype=np.bool_)
+    fac = np.ones((ny + 2 * pad) * W)
+    for j in range(ny):
+        row = (j + pad) * W + pad
+        for i in range(nx):
+            c = clr[j, i]
+            f = c >= margin
+            free[j, i] = f
+            ok[row + i] = f
+            if c < D0:
+                fac[row + i] = 1.0 + cost * min((D0 - c) / D0, 1.0)
+    return free, ok, fac
+
+
+#: The padding of the search grid (a knight's move reaches 2 cells out): no bounds checks.
+_PAD = 2
+
+
 class GeodesicField:
     """Geodesic distances to ``goal`` on a grid of cell size ``h``, and each
-    cell's next cell towards it. ``clearance`` is the C-space clearance of each
-    cell centre (capped at ``D0``); cells below ``margin`` are not free."""
+    cell's next cell towards it, found on demand: :meth:`settle` goes on with one
+    search from the goal, stopped as soon as the cells asked about are settled
+    and resumed by the next question, so a question costs the cells nearer the
+    goal than those asked about, not the whole map. ``clearance`` is the C-space
+    clearance of each cell centre (capped at ``D0``); cells below ``margin`` are
+    not free.
 
-    goal: np.ndarray
-    h: float
-    margin: float
-    clearance: np.ndarray  # (ny, nx)
-    free: np.ndarray  # (ny, nx) bool
-    dist: np.ndarray  # (ny * nx,), inf where the goal is not reached
-    next_cell: np.ndarray  # (ny * nx,) int, -1 at the cells that see the goal
+    Cells are numbered row by row, ``j * nx + i`` (``free`` is ``(ny, nx)``).
+    """
+
+    def __init__(
+        self,
+        goal: np.ndarray,
+        h: float,
+        margin: float,
+        clearance: np.ndarray,
+        free: np.ndarray,
+        factor: np.ndarray,
+        seeds: np.ndarray,
+        seed_dist: np.ndarray,
+        *,
+        padded: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """``factor``: each cell's cost factor (>= 1); ``padded``: ``free`` and
+        ``factor`` already padded and flat (:func:`_padded_grids`), else ``None``."""
+        self.goal, self.h, self.margin = goal, h, margin
+        self.clearance, self.free = clearance, free
+        ny, nx = free.shape
+        self._W = W = nx + 2 * _PAD
+        if padded is None:
+            ok = np.zeros((ny + 2 * _PAD, W), dtype=np.bool_)
+            ok[_PAD:-_PAD, _PAD:-_PAD] = free
+            fac = np.ones(ok.shape)
+            fac[_PAD:-_PAD, _PAD:-_PAD] = factor
+            padded = (ok.ravel(), fac.ravel())
+        self._ok, self._fac = padded
+        n = self._ok.shape[0]
+        self._dist = np.full(n, np.inf)
+        # written before it is read: a cell's next cell once it is reached (-1 at the seeds)
+        self._nxt = np.empty(n, dtype=np.int64)
+        self._done = np.zeros(n, dtype=np.bool_)
+        self._mark = np.zeros(n, dtype=np.int64)
+        self._stamp = 0
+        self._tables = _move_tables(W, h, _MOVES)
+        # the seeds (cells that see the goal, within 2.5 cells of the first one)
+        p = self._padded(seeds)
+        np.minimum.at(self._dist, p, seed_dist)
+        self._nxt[p] = -1
+        p = np.unique(p)
+        cur = int(self._dist[p].min() / h)
+        slots = np.minimum(self._dist[p] / h, cur + _SLOTS - 1).astype(np.int64) % _SLOTS
+        self._head = np.full(_SLOTS, -1, dtype=np.int64)
+        cap = max(1024, 8 * len(p))
+        self._e_node = np.empty(cap, dtype=np.int64)
+        self._e_next = np.empty(cap, dtype=np.int64)
+        for k, (c, slot) in enumerate(zip(p, slots, strict=True)):
+            self._e_node[k] = c
+            self._e_next[k] = self._head[slot]
+            self._head[slot] = k
+        self._state = np.array([cur, len(p), len(p)], dtype=np.int64)
+
+    @property
+    def settled(self) -> int:
+        """How many cells are settled so far (the work done: for the benchmarks)."""
+        return int(np.count_nonzero(self._done))
+
+    def _padded(self, cells: np.ndarray) -> np.ndarray:
+        j, i = np.divmod(np.asarray(cells, dtype=np.int64), self.free.shape[1])
+        return (j + _PAD) * self._W + i + _PAD
+
+    def _unpadded(self, p: np.ndarray) -> np.ndarray:
+        j, i = np.divmod(np.asarray(p, dtype=np.int64), self._W)
+        return (j - _PAD) * self.free.shape[1] + i - _PAD
 
     def centres(self, cells: np.ndarray) -> np.ndarray:
         nx = self.free.shape[1]
         j, i = np.divmod(np.asarray(cells, dtype=np.int64), nx)
         return np.column_stack([(i + 0.5) * self.h, (j + 0.5) * self.h])
+
+    def settle(self, cells: np.ndarray, *, bound: float = math.inf, allowed: int = 0) -> None:
+        """Search on until at most ``allowed`` of ``cells`` are unsettled, or every
+        unsettled one is farther than ``bound`` from the goal, or none is reachable."""
+        cells = np.unique(np.asarray(cells, dtype=np.int64))
+        if len(cells) == 0:
+            return
+        targets = self._padded(cells)
+        if int(np.count_nonzero(~self._done[targets])) <= allowed:
+            return
+        self._stamp += 1
+        delta, via1, via2, length = self._tables
+        self._e_node, self._e_next = _search(
+            self._ok, self._fac, self._dist, self._nxt, self._done, self._head, self._e_node,
+            self._e_next, self._state, delta, via1, via2, length, self.h, self._mark,
+            self._stamp, targets, allowed, float(bound),
+        )  # fmt: skip
+
+    def distances(self, cells: np.ndarray) -> np.ndarray:
+        """The geodesic distance of each cell to the goal where it is settled,
+        else ``inf`` (:meth:`settle` them first)."""
+        p = self._padded(cells)
+        return np.where(self._done[p], self._dist[p], np.inf)
 
     def entry(self, world: WorldView, q: np.ndarray) -> int:
         """The cell through which ``q`` joins the grid: of the free cells ``q``
@@ -373,15 +401,23 @@ class GeodesicField:
         cells, d = _near_cells(qx, qy, reach, self.free, self.h, world.kernel, 0.0)
         if len(cells) == 0:
             return -1
-        total = d + self.dist[cells]
+        self.settle(cells, allowed=len(np.unique(cells)) - 1)  # the first one reached
+        total = d + self.distances(cells)
+        best = float(total.min())
+        if math.isfinite(best):  # then every one that may beat it
+            self.settle(cells, bound=best)
+            total = d + self.distances(cells)
         k = int(np.argmin(total))
         return int(cells[k]) if math.isfinite(total[k]) else -1
 
     def cells_to_goal(self, c: int) -> np.ndarray:
-        out = [c]
-        while self.next_cell[out[-1]] >= 0:
-            out.append(int(self.next_cell[out[-1]]))
-        return np.asarray(out, dtype=np.int64)
+        """The cells from the settled cell ``c`` to the goal, one move apart."""
+        nxt = self._nxt
+        p = int(self._padded(np.array([c]))[0])
+        out = [p]
+        while nxt[out[-1]] >= 0:
+            out.append(int(nxt[out[-1]]))
+        return self._unpadded(np.asarray(out, dtype=np.int64))
 
 
 def _grid_shape(world: WorldView, tuning: Tuning) -> tuple[float, int, int]:
@@ -411,13 +447,11 @@ def geodesic_field(
         return memo[key]
     k = world.kernel
     clr = _clearance_grid(k.boxes, k.circles, k.width, k.height, k.radius, h, nx, ny, D0)
-    free = clr >= margin
-    factor = 1.0 + tuning.clearance_cost * np.clip((D0 - clr) / D0, 0.0, 1.0)
+    free, ok, fac = _padded_grids(clr, margin, D0, tuning.clearance_cost, _PAD)
     seeds, seed_d = _near_cells(float(g[0]), float(g[1]), 2.5 * h + D0, free, h, k, 0.0)
     field = None
     if len(seeds):
-        dist, nxt = _dijkstra(free, factor, seeds, seed_d, h, _MOVES)
-        field = GeodesicField(g, h, margin, clr, free, dist, nxt)
+        field = GeodesicField(g, h, margin, clr, free, None, seeds, seed_d, padded=(ok, fac))
     memo[key] = field
     return field
 
@@ -522,9 +556,20 @@ def _walk_back(
     ny, nx = field.free.shape
     i = np.clip((track[:, 0] / field.h).astype(np.int64), 0, nx - 1)
     j = np.clip((track[:, 1] / field.h).astype(np.int64), 0, ny - 1)
-    here = field.dist[j * nx + i] + np.hypot(*(track - field.centres(j * nx + i)).T)
+    cells = j * nx + i
+    off = np.hypot(*(track - field.centres(cells)).T)
     walked = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))])
-    total = walked + here
+    # only the cells whose way may save the gain need their distance: those
+    # nearer the goal than going on from q (all of them if q is cut off)
+    qa = np.asarray(q, dtype=np.float64)
+    c = field.entry(world, qa)  # going on from q: the way through its entry cell
+    last = math.inf
+    if c >= 0:
+        last = walked[-1] + float(np.hypot(*(qa - field.centres([c])[0])))
+        last += float(field.distances(np.array([c]))[0])
+    field.settle(cells, bound=(1.0 - _WALK_BACK_GAIN) * last)
+    total = walked + off + field.distances(cells)
+    total[-1] = last
     k = int(np.argmin(total))
     if not math.isfinite(total[-1]):
         return np.zeros((0, 2)) if not math.isfinite(total[k]) else track[k:-1][::-1]

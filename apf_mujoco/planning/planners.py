@@ -29,7 +29,7 @@ from apf_mujoco.planning.bidirectional import OneWayPlan, bidirectional
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.regression_search import erase_loops, regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
-from apf_mujoco.planning.world import WorldView
+from apf_mujoco.planning.world import WorldView, merge_for
 
 PLANNERS: tuple[str, ...] = (
     "apf",
@@ -161,7 +161,7 @@ def _plan_one_way(world, s, g, params, tuning, planner) -> tuple[OneWayPlan, str
             world, s, g, params, improved=False, escape=False, tuning=tuning, deadline=deadline
         )
         return OneWayPlan(out.points, out.points, out.success, out.reason, 0), "forward"
-    if world.has_geometry and not world.connected(s, g):
+    if world.has_geometry and not world.connected(s, g, merge=merge_for(tuning.rules)):
         return OneWayPlan(s[None], s[None], False, "unreachable"), "forward"
     if planner in ("bidirectional-apf", "bidirectional-apf-rs"):
         # Section 5.2 compares the two improved-APF paths ("bidirectional-apf");

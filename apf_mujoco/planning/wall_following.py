@@ -31,7 +31,7 @@ from shapely.geometry import LineString, MultiPolygon, Point
 from apf_mujoco.planning.geometry import BOUNDARY_TOL, nearest_feature, segment_clearance
 from apf_mujoco.planning.perception import Scan, visible_sides
 from apf_mujoco.planning.scenario import Tuning
-from apf_mujoco.planning.world import WorldView
+from apf_mujoco.planning.world import WorldView, merge_for
 
 
 @dataclass(frozen=True)
@@ -123,7 +123,8 @@ def shorter_side(
     """Fig. 7's side of the blocking wall at clearance ``offset`` -- the wall
     :func:`follow_wall_known` would follow from ``q`` -- as a direction for it
     (the longer side with ``shorter_side`` switched off in ``tuning.without``)."""
-    rings = _rings(world.free_space(offset))
+    merge = merge_for((tuning or Tuning()).rules)
+    rings = _rings(world.free_space(offset, merge=merge))
     if not rings:
         return 1
     ring = blocking_ring(rings, q, goal, reach=_ring_reach(offset, step))
@@ -188,7 +189,7 @@ def _ring_walk(
 
 def _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, avoid):
     """One walk along the ring at clearance ``offset`` (see :func:`follow_wall_known`)."""
-    rings = _rings(world.free_space(offset))
+    rings = _rings(world.free_space(offset, merge=merge_for(tuning.rules)))
     if not rings:
         return WallFollowResult(np.zeros((0, 2)), False, 0, "no_free_space")
     ring = blocking_ring(rings, q, goal, reach=_ring_reach(offset, step))

@@ -250,17 +250,26 @@ class WorldView:
             polys.extend(shapely.buffer(shapely.points(self.points), grow, quad_segs=4))
         return polys
 
-    def free_space(self, offset: float = 0.0) -> Polygon | MultiPolygon:
+    def free_space(self, offset: float = 0.0, *, merge: str = "cascaded") -> Polygon | MultiPolygon:
         """Free C-space shrunk by ``offset``: centres with clearance >= ``offset``.
 
         Touching or overlapping obstacles merge into one, so a U made of three
-        boxes is a single obstacle here (needed by wall-following).
+        boxes is a single obstacle here (needed by wall-following). ``merge``
+        (:data:`MERGES`) says how: ``"cascaded"``, one ``shapely.union_all`` of
+        every grown obstacle (the geometry the paper's rules were fixed with);
+        ``"components"``, a union per group of touching obstacles (found with an
+        STRtree), 3-4 x faster with thousands of obstacles -- the same region,
+        with its vertices rounded differently where grown obstacles cross
+        (:func:`merge_for` picks it by the rule set).
         """
-        return self._free_space(round(float(offset), 9))
+        if merge not in MERGES:
+            raise ValueError(f"merge must be one of {', '.join(MERGES)}, got {merge!r}")
+        return self._free_space(round(float(offset), 9), merge)
 
-    def _free_space(self, offset: float) -> Polygon | MultiPolygon:
+    def _free_space(self, offset: float, merge: str) -> Polygon | MultiPolygon:
         cache = self.memo("free_space")
-        if offset not in cache:
+        key = offset if merge == "cascaded" else (offset, merge)
+        if key not in cache:
             g = self.robot_radius + offset
             W, H = self.size
             if self.border:
@@ -268,13 +277,18 @@ class WorldView:
             else:
                 region = box(-1e3, -1e3, W + 1e3, H + 1e3)
             polys = self.obstacle_polygons(g)
-            free = region.difference(shapely.union_all(polys)) if polys else region
-            cache[offset] = free
-        return cache[offset]
+            if not polys:
+                free = region
+            elif merge == "cascaded":
+                free = region.difference(shapely.union_all(polys))
+            else:
+                free = region.difference(union_by_components(polys))
+            cache[key] = free
+        return cache[key]
 
-    def component_of(self, q: Sequence[float]) -> Polygon | None:
+    def component_of(self, q: Sequence[float], *, merge: str = "cascaded") -> Polygon | None:
         """The connected component of free C-space that contains ``q``."""
-        free = self.free_space(0.0)
+        free = self.free_space(0.0, merge=merge)
         p = Point(q)
         parts = free.geoms if isinstance(free, MultiPolygon) else [free]
         best, best_d = None, math.inf
@@ -284,10 +298,52 @@ class WorldView:
                 best, best_d = part, d
         return best if best_d <= 1e-9 else None
 
-    def connected(self, a: Sequence[float], b: Sequence[float]) -> bool:
+    def connected(self, a: Sequence[float], b: Sequence[float], *, merge: str = "cascaded") -> bool:
         """Whether ``a`` and ``b`` lie in the same component of free C-space."""
-        comp = self.component_of(a)
+        comp = self.component_of(a, merge=merge)
         return comp is not None and comp.distance(Point(b)) <= 1e-9
+
+
+#: How :meth:`WorldView.free_space` merges the grown obstacles.
+MERGES: tuple[str, ...] = ("cascaded", "components")
+
+
+def merge_for(rules: str) -> str:
+    """The free-space merge of a rule set (``Tuning.rules``): the paper's rules
+    keep the cascaded union their results were fixed with; ours take the faster
+    union by components."""
+    return "cascaded" if rules == "paper" else "components"
+
+
+def union_by_components(polys: Sequence[Polygon]) -> Polygon | MultiPolygon:
+    """The union of ``polys``, merged group by group: an STRtree finds the pairs
+    that touch, and each group of touching polygons is one ``union_all`` (a
+    polygon alone is kept as it is). The groups do not touch, so their unions
+    are the parts of one valid MultiPolygon."""
+    arr = np.asarray(polys, dtype=object)
+    n = len(arr)
+    a, b = shapely.STRtree(arr).query(arr, predicate="intersects")
+    parent = list(range(n))
+
+    def root(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for i, j in zip(a.tolist(), b.tolist(), strict=True):
+        if i < j:
+            ri, rj = root(i), root(j)
+            if ri != rj:
+                parent[max(ri, rj)] = min(ri, rj)
+    roots = np.fromiter((root(i) for i in range(n)), dtype=np.int64, count=n)
+    order = np.argsort(roots, kind="stable")
+    cuts = np.flatnonzero(np.diff(roots[order])) + 1
+    parts: list[Polygon] = []
+    for idx in np.split(order, cuts):
+        merged = arr[idx[0]] if len(idx) == 1 else shapely.union_all(arr[idx])
+        parts.extend(merged.geoms if isinstance(merged, MultiPolygon) else [merged])
+    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
 
 
 @lru_cache(maxsize=64)

@@ -3,7 +3,10 @@
 * :mod:`apf_mujoco.sim.scene` -- :func:`build_scene` turns a scenario case into a MuJoCo
   model (MjSpec; robot from ``models/omni_base.xml``) wrapped in a :class:`Scene`;
 * :mod:`apf_mujoco.sim.controller` -- :class:`PathTracker`, pure numpy (no MuJoCo);
-* :mod:`apf_mujoco.sim.episode` -- :func:`run_episode`: plan, drive, report.
+* :mod:`apf_mujoco.sim.episode` -- :func:`run_episode`: plan, drive, report;
+* :mod:`apf_mujoco.sim.render` -- offscreen frames with overlays and text, MP4 videos;
+* :mod:`apf_mujoco.sim.viewer` -- the live viewer window (``run --viewer``);
+* :mod:`apf_mujoco.sim.progress` -- progress on stderr (no MuJoCo).
 
 Names are imported lazily, so ``apf_mujoco.sim.controller`` can be used without MuJoCo.
 

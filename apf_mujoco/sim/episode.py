@@ -41,8 +41,10 @@ position). ``min_clearance`` is the smallest gap between the robot disc and any
 obstacle or wall, evaluated every control step and, whenever the robot is near
 something, every physics step (so small clearances are exact to a physics step).
 
-Code layout: set-up (:func:`_substeps_per_control`, :func:`_ready_scene`), the first
+Code layout: set-up (:func:`substeps_per_control`, :func:`_ready_scene`), the first
 plan (:func:`_plan_once`, or :func:`_start_replanning` with its :class:`_ReplanHook`),
+the command of a control step (:class:`TrackingControl`: tracker, clearance filter,
+speed governor; shared with the Gymnasium expert :class:`apf_mujoco.envs.expert.ApfPolicy`),
 the loop and the result (:class:`_ClosedLoop`); :func:`run_episode` strings them together.
 """
 
@@ -66,7 +68,16 @@ if TYPE_CHECKING:
     from apf_mujoco.planning.planners import PlanResult
     from apf_mujoco.planning.replanning import Replanner
 
-__all__ = ["EpisodeContext", "EpisodeResult", "run_episode"]
+__all__ = [
+    "EpisodeContext",
+    "EpisodeResult",
+    "TrackingControl",
+    "known_obstacle_rows",
+    "needs_replanning",
+    "run_episode",
+    "scan_from_scene",
+    "substeps_per_control",
+]
 
 #: Below this clearance (m, plus what can change in one control period) the
 #: clearance is evaluated at every physics step instead of every control step.
@@ -198,7 +209,7 @@ def _simplified(path: np.ndarray, scenario: Scenario, case: Case) -> np.ndarray:
     return simplify_path(path, world.segment_clearance, 0.5 * scenario.params.step)
 
 
-def _filter_rows(scene: Scene, knowledge: str) -> np.ndarray:
+def known_obstacle_rows(scene: Scene, knowledge: str) -> np.ndarray:
     """Rows of ``scene.obstacle_geom_ids`` the tracker's clearance filter may use: what
     the robot knows of the map (``known``: everything, moving obstacles where they are
     now; ``partial``: walls and static obstacles; ``unknown``: nothing)."""
@@ -237,7 +248,7 @@ Observer = Callable[[Scene, "PlanResult"], None]
 # ----------------------------------------------------------------------------- set-up
 
 
-def _substeps_per_control(physics_dt: float, control_hz: float, goal_tol: float) -> int:
+def substeps_per_control(physics_dt: float, control_hz: float, goal_tol: float) -> int:
     """Check the episode's timing and tolerance; physics steps per control step."""
     if not (physics_dt > 0 and control_hz > 0 and goal_tol > 0):
         raise ValueError("physics_dt, control_hz and goal_tol must be > 0")
@@ -367,6 +378,79 @@ def _plan_failed(
     )
 
 
+class TrackingControl:
+    """The command side of one control step of :func:`run_episode`.
+
+    It drives ``path`` (the first plan, from ``start``: default ``case.start``) with a
+    :class:`~apf_mujoco.sim.controller.PathTracker`: a one-shot plan (``governed``
+    false) without its loops and cusps when ``cut_loops`` (:func:`simplify_path`),
+    the clearance filter on the obstacle rows ``rows`` (:func:`known_obstacle_rows`),
+    and, when ``governed`` (plans change under the robot), the rangefinder speed
+    governor. :meth:`follow` hands over a new path (a replan), :meth:`command` turns
+    the robot position into the velocity command of this control step.
+
+    The episode loop and the Gymnasium expert (:class:`apf_mujoco.envs.expert.ApfPolicy`)
+    both use it, so that they command the robot alike.
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        case: Case,
+        path: np.ndarray,
+        *,
+        control_dt: float,
+        goal_tol: float,
+        max_accel: float,
+        response_time: float,
+        governed: bool,
+        rows: np.ndarray,
+        cut_loops: bool = True,
+        start: np.ndarray | None = None,
+    ) -> None:
+        planned = np.asarray(path, dtype=float).reshape(-1, 2)
+        first = np.array(case.start if start is None else start, dtype=float)
+        drive = _drive_path(planned, first)
+        if cut_loops and not governed:  # a one-shot plan in the case's own map
+            drive = _simplified(drive, scenario, case)
+        self.tracker = PathTracker(
+            drive,
+            scenario.robot.max_speed,
+            max_accel,
+            goal_tol,
+            control_dt=control_dt,
+            response_time=response_time,
+        )
+        self.governed = governed
+        self.rows = np.asarray(rows, dtype=int)
+
+    def follow(self, path: np.ndarray, position: np.ndarray) -> None:
+        """Track ``path`` from now on, starting at the robot's ``position``."""
+        self.tracker.reset(_drive_path(np.asarray(path, float), position))
+
+    def command(
+        self,
+        position: np.ndarray,
+        obstacle_gaps: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+        hits: Callable[[], np.ndarray],
+        radius: float,
+    ) -> np.ndarray:
+        """The velocity command (vx, vy) for the robot at ``position``.
+
+        ``obstacle_gaps(position)``: the gaps and normals of every obstacle row
+        (:meth:`Scene.obstacle_gaps`; read only when the filter has rows);
+        ``hits()``: the rangefinder hit points (:meth:`Scene.rangefinder_hits`; read
+        only when ``governed``); ``radius``: the robot radius.
+        """
+        clearances = None
+        if len(self.rows):
+            gaps, normals = obstacle_gaps(position)
+            clearances = (gaps[self.rows], normals[self.rows])
+        if self.governed:
+            return self.tracker.command(position, hits(), radius, clearances=clearances)
+        return self.tracker.command(position, clearances=clearances)
+
+
 # ------------------------------------------------------------------------------ loop
 
 
@@ -398,27 +482,27 @@ class _ClosedLoop:
         control_dt = substeps * physics_dt
         self.case, self.scene, self.plan = case, scene, plan
         self.substeps, self.goal_tol = substeps, goal_tol
-        #: Plans change under the robot: govern its speed by what it sees.
-        self.governed = governed
         self.hook, self.observer = hook, observer
         self.context = dict(scenario=scenario, case=case, scene=scene)
         self.plan_time_ms = float(plan.plan_time_ms)
         self.n_plans = 1
-        planned = np.asarray(plan.path, dtype=float).reshape(-1, 2)
-        drive = _drive_path(planned, np.array(case.start, dtype=float))
-        if cut_loops and not governed:  # a one-shot plan in the case's own map
-            drive = _simplified(drive, scenario, case)
-        self.tracker = PathTracker(
-            drive,
-            scenario.robot.max_speed,
-            max_accel,
-            goal_tol,
+        self.control = TrackingControl(
+            scenario,
+            case,
+            plan.path,
             control_dt=control_dt,
+            goal_tol=goal_tol,
+            max_accel=max_accel,
             response_time=scene.drive_time_constant,
+            governed=governed,  # plans change under the robot: govern its speed by what it sees
+            rows=(
+                known_obstacle_rows(scene, case.knowledge)
+                if clearance_filter
+                else np.zeros(0, dtype=int)
+            ),
+            cut_loops=cut_loops,
         )
-        self.filter_rows = (
-            _filter_rows(scene, case.knowledge) if clearance_filter else np.zeros(0, dtype=int)
-        )
+        self.tracker = self.control.tracker
         vmax_obstacles = max((m.motion.speed for m in scenario.moving_obstacles), default=0.0)
         self.dense_below = (
             DENSE_CLEARANCE_BELOW + (scenario.robot.max_speed + vmax_obstacles) * control_dt
@@ -475,15 +559,9 @@ class _ClosedLoop:
             self._consult_hook(self.hook, pos)
         if self.rf_log is not None:
             self.rf_log.append(scene.rangefinder_distances().tolist())
-        clearances = None
-        if len(self.filter_rows):
-            gaps, normals = scene.obstacle_gaps(pos)
-            clearances = (gaps[self.filter_rows], normals[self.filter_rows])
-        if self.governed:
-            hits = scene.rangefinder_hits()
-            cmd = self.tracker.command(pos, hits, scene.robot_radius, clearances=clearances)
-        else:
-            cmd = self.tracker.command(pos, clearances=clearances)
+        cmd = self.control.command(
+            pos, scene.obstacle_gaps, scene.rangefinder_hits, scene.robot_radius
+        )
         scene.set_command(*cmd)
         self._physics_steps(dense=self.clear_now < self.dense_below)
         self.n_control += 1
@@ -512,7 +590,7 @@ class _ClosedLoop:
             self.plan_time_ms += float(new.plan_time_ms)
             self.n_plans += 1
             new = new.path
-        self.tracker.reset(_drive_path(np.asarray(new, float), pos))
+        self.control.follow(new, pos)
         self.followed.append((len(self.driven) - 1, self.tracker.path))
 
     def _physics_steps(self, *, dense: bool) -> None:
@@ -623,7 +701,7 @@ def run_episode(
     sequence, where the shortcut is at least as clear (:func:`simplify_path`).
     Both are on by default; switch them off only to measure the tracker without them.
     """
-    substeps = _substeps_per_control(physics_dt, control_hz, goal_tol)
+    substeps = substeps_per_control(physics_dt, control_hz, goal_tol)
     governed = needs_replanning(scenario, case) if replan is None else replan
     replan_hook: _ReplanHook | None = None
     if governed and plan is None and control_hook is None:

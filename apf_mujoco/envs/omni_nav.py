@@ -1,0 +1,527 @@
+"""``apf_mujoco/OmniNav-v0``: the omni base of ``run_episode`` as a Gymnasium environment.
+
+The robot, world and physics of :func:`~apf_mujoco.sim.episode.run_episode`, as a
+goal-conditioned environment with the conventions of Gymnasium-Robotics' PointMaze.
+
+An episode is one case of a scenario file (SCENARIO.md), simulated exactly as
+``apf-mujoco run`` simulates it: physics at ``physics_dt`` (0.002 s), one action per
+control period (20 Hz), the moving obstacles and the target animated at every physics
+step, contact checked at every physics step.
+
+* **Observation** (``spaces.Dict``): ``observation`` = ``[x, y, yaw, vx, vy, r_0 ...
+  r_{n-1}]`` (float64; world frame, m, rad, m/s; ``r_i`` the rangefinder reading of ray
+  ``i``, at world angle ``yaw + 2 pi i / n``, measured from the robot centre; a ray
+  that hits nothing within the sensing range reads the sensing range);
+  ``achieved_goal`` = the robot's ``(x, y)``; ``desired_goal`` = the target's current
+  ``(x, y)`` (it moves in cases with a target motion).
+* **Action**: ``Box(-1, 1, (2,))``, the world-frame velocity set-points of the x and
+  y drives in units of ``robot.max_speed`` (clipped to [-1, 1]; each drive is limited
+  on its own, as the robot model's are).
+* **Reward** (:meth:`OmniNavEnv.compute_reward`, vectorised as GoalEnv's):
+  ``"sparse"``: 1 when the robot centre is within ``goal_tol`` of the target, else 0
+  (PointMaze's 0/1 convention); ``"dense"``: ``exp(-distance)`` (PointMaze's).
+* **Termination**: the target reached (within ``goal_tol``, checked at every physics
+  step as in ``run_episode``) or any contact (:meth:`Scene.in_collision`); both end the
+  control period at once. **Truncation**: the case's ``time_limit``.
+
+The scenario and case are constructor arguments, and every :meth:`~OmniNavEnv.reset`
+may override them for that episode (``options={"scenario": ..., "case": ...}``). The
+observation space is fixed when the env is made: a scenario with another number of
+rays or another sensing range is refused with a :class:`ValueError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+
+from apf_mujoco.extras import require
+
+gym = require("gymnasium", "rl", "the Gymnasium environment apf_mujoco/OmniNav-v0")
+spaces = gym.spaces
+
+from apf_mujoco.output import check_frame_size  # noqa: E402  (after the extra's check)
+from apf_mujoco.planning.scenario import (  # noqa: E402
+    Case,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+)
+from apf_mujoco.sim.episode import substeps_per_control  # noqa: E402
+from apf_mujoco.sim.scene import Scene, build_scene  # noqa: E402
+
+__all__ = [
+    "JITTER_CLEARANCE",
+    "OPTION_KEYS",
+    "POSE_FIELDS",
+    "REWARD_TYPES",
+    "OmniNavEnv",
+]
+
+#: Reward types of :class:`OmniNavEnv`.
+REWARD_TYPES = ("sparse", "dense")
+#: Keys :meth:`OmniNavEnv.reset` accepts in ``options``.
+OPTION_KEYS = ("scenario", "case", "jitter")
+#: The first entries of ``observation["observation"]``; the rangefinder readings follow.
+POSE_FIELDS = ("x", "y", "yaw", "vx", "vy")
+#: A jittered start or goal keeps at least this C-space clearance (m) from every
+#: obstacle, wall and moving obstacle (at t = 0).
+JITTER_CLEARANCE = 0.01
+#: Draws of a jittered start and goal before the case's own ones are kept.
+JITTER_TRIES = 100
+#: Cameras of the rgb_array frames (those of :mod:`apf_mujoco.sim.render`).
+CAMERAS = ("top_down", "tracking")
+
+
+def _load(value: Any, field: str) -> Scenario:
+    """``value`` (a Scenario, a scenario file or a packaged name) as a Scenario."""
+    if isinstance(value, Scenario):
+        return value
+    if not isinstance(value, (str, os.PathLike)):
+        raise ValueError(
+            f"{field}: expected a scenario file, a packaged scenario name (e.g. 'paper_like') "
+            f"or a Scenario, got {type(value).__name__}"
+        )
+    try:
+        return load_scenario(value)
+    except ScenarioError as err:
+        raise ValueError(f"{field}: {err}") from None
+
+
+def _jitter(value: Any, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{field}: expected a number of metres >= 0, got {value!r}")
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"{field}: must be a finite number of metres >= 0, got {value!r}")
+    return float(value)
+
+
+class OmniNavEnv(gym.Env):
+    """Drive the omni base of a scenario case to its (possibly moving) target.
+
+    Parameters
+    ----------
+    scenario:
+        A scenario file (YAML/JSON, SCENARIO.md), the name of a packaged one
+        (``"paper_like"``, ``"dynamic"``, ...) or a loaded :class:`Scenario`. It fixes
+        the observation space (its ``sensing.rays`` and ``sensing.range``).
+    case:
+        The case to run; ``None`` draws one of the scenario's cases at random (with
+        :attr:`np_random`) at every reset.
+    reward_type:
+        ``"sparse"`` (0/1) or ``"dense"`` (``exp(-distance)``).
+    jitter:
+        Start and goal offsets (m): each coordinate is moved by a uniform draw from
+        ``[-jitter, jitter]`` (:attr:`np_random`), both redrawn until each keeps
+        :data:`JITTER_CLEARANCE` from everything (moving obstacles at t = 0), they are
+        more than ``goal_tol`` apart and, if the case's own goal is reachable from its
+        start on the static map, so is the new one (after :data:`JITTER_TRIES` draws
+        the case's own start and goal are kept). The goal of a case whose target
+        moves is not jittered. Default 0.
+    goal_tol:
+        Distance (m) from the target at which the episode succeeds (``run_episode``'s).
+    physics_dt, control_hz:
+        The physics step (s) and the action rate (Hz); ``1 / control_hz`` must be a
+        whole number of physics steps. Defaults: those of ``run_episode``.
+    render_mode:
+        ``None`` or ``"rgb_array"`` (:meth:`render` returns an (height, width, 3)
+        uint8 frame through :class:`~apf_mujoco.sim.render.EpisodeRenderer`).
+    width, height, camera, show_rays:
+        The frames: even sizes in 16..4096, camera ``"top_down"`` or ``"tracking"``,
+        and whether to draw the rangefinder rays.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        scenario: str | os.PathLike[str] | Scenario = "paper_like",
+        case: str | None = None,
+        *,
+        reward_type: str = "sparse",
+        jitter: float = 0.0,
+        goal_tol: float = 0.1,
+        physics_dt: float = 0.002,
+        control_hz: float = 20.0,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "top_down",
+        show_rays: bool = False,
+    ) -> None:
+        if reward_type not in REWARD_TYPES:
+            raise ValueError(
+                f"reward_type: must be one of {', '.join(map(repr, REWARD_TYPES))}, "
+                f"got {reward_type!r}"
+            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
+        for name, v in (("goal_tol", goal_tol), ("physics_dt", physics_dt)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+                raise ValueError(f"{name}: must be a number > 0, got {v!r}")
+        if isinstance(control_hz, bool) or not isinstance(control_hz, (int, float)):
+            raise ValueError(f"control_hz: must be a number > 0, got {control_hz!r}")
+        try:
+            self._substeps = substeps_per_control(physics_dt, control_hz, goal_tol)
+        except ValueError as err:
+            raise ValueError(f"physics_dt, control_hz: {err}") from None
+        if camera not in CAMERAS:
+            raise ValueError(f"camera: must be one of {', '.join(CAMERAS)}, got {camera!r}")
+        if render_mode is not None:
+            check_frame_size(width, height, "render")
+        self.reward_type = reward_type
+        self.render_mode = render_mode
+        self.goal_tol = float(goal_tol)
+        self.physics_dt = float(physics_dt)
+        #: The control period (s): ``run_episode``'s, a whole number of physics steps.
+        self.control_dt = self._substeps * self.physics_dt
+        self.metadata = {**self.metadata, "render_fps": round(control_hz)}
+        self._width, self._height = width, height
+        self._camera, self._show_rays = camera, bool(show_rays)
+
+        self._base_scenario = _load(scenario, "scenario")
+        if case is not None:
+            self._case_in(self._base_scenario, case, "case")
+        self._base_case = case
+        self._base_jitter = _jitter(jitter, "jitter")
+        sensing = self._base_scenario.sensing
+        self._n_rays, self._range = int(sensing.rays), float(sensing.range)
+
+        n = len(POSE_FIELDS) + self._n_rays
+        low = np.full(n, -np.inf)
+        high = np.full(n, np.inf)
+        low[len(POSE_FIELDS) :] = 0.0
+        high[len(POSE_FIELDS) :] = self._range
+        self.observation_space = spaces.Dict(
+            {
+                "observation": spaces.Box(low, high, dtype=np.float64),
+                "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64),
+                "desired_goal": spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64),
+            }
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float64)
+
+        self._scenario: Scenario = self._base_scenario
+        self._case: Case | None = None
+        self._scene: Scene | None = None
+        self._renderer: Any = None
+        self._episode = 0
+        self._physics_steps = 0
+        self._control_steps = 0
+        self._max_steps = 0
+        self._done = False
+        self._collided = False
+        self._reached = False
+        self._jitter_views: tuple[Scenario, Any, Any] | None = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario of the current episode (the constructor's before the first reset)."""
+        return self._scenario
+
+    @property
+    def case(self) -> Case | None:
+        """The case of the current episode, with its jittered start and goal (None before
+        the first reset)."""
+        return self._case
+
+    @property
+    def scene(self) -> Scene | None:
+        """The MuJoCo scene of the current episode (None before the first reset)."""
+        return self._scene
+
+    @property
+    def episode(self) -> int:
+        """How many episodes have begun: 1 after the first reset, 2 after the next, ..."""
+        return self._episode
+
+    @property
+    def elapsed_steps(self) -> int:
+        """Control steps (actions) taken in the current episode."""
+        return self._control_steps
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time (s) of the current episode."""
+        return self._scene.time if self._scene is not None else 0.0
+
+    @property
+    def max_speed(self) -> float:
+        """The speed (m/s) an action of 1 commands: the scenario's ``robot.max_speed``."""
+        return float(self._scenario.robot.max_speed)
+
+    @property
+    def n_rays(self) -> int:
+        """Rangefinder rays in the observation."""
+        return self._n_rays
+
+    @property
+    def sensing_range(self) -> float:
+        """The rangefinders' range (m): what a ray that hits nothing reads."""
+        return self._range
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Start an episode; ``options`` may set ``scenario``, ``case`` and ``jitter``
+        for this episode only (the constructor's settings otherwise)."""
+        super().reset(seed=seed)
+        opts = self._check_options(options)
+        if "scenario" in opts:
+            scenario = _load(opts["scenario"], "options['scenario']")
+            self._check_sensing(scenario)
+        else:
+            scenario = self._base_scenario
+        if "case" in opts:
+            case = self._case_in(scenario, opts["case"], "options['case']")
+        elif self._base_case is not None:
+            case = self._case_in(
+                scenario,
+                self._base_case,
+                "case (set when the env was made; pass options={'case': ...} for this scenario)",
+            )
+        else:
+            case = scenario.cases[int(self.np_random.integers(len(scenario.cases)))]
+        jitter = _jitter(opts["jitter"], "options['jitter']") if "jitter" in opts else None
+        jitter = self._base_jitter if jitter is None else jitter
+        if jitter > 0.0:
+            case = self._jittered(scenario, case, jitter)
+
+        if (
+            self._scene is not None
+            and self._scene.scenario is scenario
+            and self._scene.case == case
+            and self._scene.model.opt.timestep == self.physics_dt
+        ):
+            self._scene.reset()
+        else:
+            self._scene = build_scene(scenario, case, timestep=self.physics_dt)
+        self._close_renderer()  # a new episode gets fresh overlays
+        self._scenario, self._case = scenario, case
+        self._episode += 1
+        self._physics_steps = self._control_steps = 0
+        self._max_steps = math.ceil(case.time_limit / self.physics_dt - 1e-9)
+        self._done = self._collided = self._reached = False
+        return self._observation(), self._info()
+
+    def _check_options(self, options: Any) -> Mapping[str, Any]:
+        if options is None:
+            return {}
+        if not isinstance(options, Mapping):
+            raise ValueError(
+                f"options: expected a dict with keys among {', '.join(OPTION_KEYS)}, "
+                f"got {type(options).__name__}"
+            )
+        for key in options:
+            if key not in OPTION_KEYS:
+                raise ValueError(f"options: unknown key {key!r}; allowed: {', '.join(OPTION_KEYS)}")
+        return options
+
+    def _check_sensing(self, scenario: Scenario) -> None:
+        """A reset scenario must fit the observation space made at construction."""
+        made = f"this env's observation space was made from {self._base_scenario.name!r}"
+        fix = "make a new env with scenario=... for it instead"
+        if scenario.sensing.rays != self._n_rays:
+            raise ValueError(
+                f"options['scenario']: {scenario.name!r} has sensing.rays = "
+                f"{scenario.sensing.rays}, but {made} with {self._n_rays} rays; {fix}"
+            )
+        if float(scenario.sensing.range) != self._range:
+            raise ValueError(
+                f"options['scenario']: {scenario.name!r} has sensing.range = "
+                f"{scenario.sensing.range:g} m, but {made} with a range of {self._range:g} m "
+                f"(the bound of the rangefinder readings); {fix}"
+            )
+
+    @staticmethod
+    def _case_in(scenario: Scenario, name: Any, field: str) -> Case:
+        if not isinstance(name, str):
+            raise ValueError(f"{field}: expected a case name (str), got {type(name).__name__}")
+        for c in scenario.cases:
+            if c.name == name:
+                return c
+        shown = [c.name for c in scenario.cases[:20]]
+        more = f", ... ({len(scenario.cases) - 20} more)" if len(scenario.cases) > 20 else ""
+        raise ValueError(
+            f"{field}: scenario {scenario.name!r} has no case named {name!r}; "
+            f"choose one of: {', '.join(shown)}{more}"
+        )
+
+    def _views(self, scenario: Scenario) -> tuple[Any, Any]:
+        """Everything in the world at t = 0 (what a jittered point must clear) and the
+        static map (whose free space tells whether start and goal are connected)."""
+        hit = self._jitter_views
+        if hit is not None and hit[0] is scenario:
+            return hit[1], hit[2]
+        from apf_mujoco.planning.world import WorldView  # lazy: compiled kernels
+
+        size, radius = scenario.world_size, scenario.robot.radius
+        moving = [m.shape_at(0.0) for m in scenario.moving_obstacles]
+        full = WorldView.from_shapes(size, radius, [*scenario.obstacles, *moving])
+        static = WorldView.from_shapes(size, radius, scenario.obstacles)
+        self._jitter_views = (scenario, full, static)
+        return full, static
+
+    def _jittered(self, scenario: Scenario, case: Case, jitter: float) -> Case:
+        """``case`` with its start (and a static goal) moved by up to ``jitter`` (m)."""
+        full, static = self._views(scenario)
+        w, h = scenario.world_size
+
+        def draw(p: tuple[float, float]) -> tuple[float, float] | None:
+            dx, dy = self.np_random.uniform(-jitter, jitter, size=2)
+            q = (float(p[0] + dx), float(p[1] + dy))
+            inside = 0.0 <= q[0] <= w and 0.0 <= q[1] <= h
+            return q if inside and full.clearance(q) >= JITTER_CLEARANCE else None
+
+        connected = static.connected(case.start, case.goal)
+        for _ in range(JITTER_TRIES):
+            start = draw(case.start)
+            goal = case.goal if case.target_motion is not None else draw(case.goal)
+            if start is None or goal is None or math.dist(start, goal) <= self.goal_tol:
+                continue
+            if connected and not static.connected(start, goal):
+                continue  # a goal the case's own start reaches stays reachable
+            return dataclasses.replace(case, start=start, goal=goal)
+        return case
+
+    # ------------------------------------------------------------------- step
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Hold the velocity set-points ``action * max_speed`` for one control period."""
+        scene = self._scene
+        if scene is None:
+            raise RuntimeError("call reset() before step()")
+        if self._done:
+            raise RuntimeError("the episode has ended (terminated or truncated); call reset()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (2,):
+            raise ValueError(f"action: expected shape (2,) (vx, vy), got shape {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"action: must be finite, got {a.tolist()}")
+        cmd = np.clip(a, -1.0, 1.0) * self.max_speed
+        scene.set_command(cmd[0], cmd[1])
+        self._physics()
+        self._control_steps += 1
+        terminated = self._collided or self._reached
+        truncated = not terminated and self._physics_steps >= self._max_steps
+        self._done = terminated or truncated
+        obs = self._observation()
+        info = self._info()
+        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        return obs, reward, terminated, truncated, info
+
+    def _physics(self) -> None:
+        """One control period of physics, as ``run_episode`` steps it: stops at once on
+        contact or at the target (the sensors are then refreshed for the observation)."""
+        scene = self._scene
+        assert scene is not None
+        n_sub = min(self._substeps, self._max_steps - self._physics_steps)
+        for k in range(n_sub):
+            # ray casting only where the next control step reads it
+            scene.step(animate=True, sense=k == n_sub - 1)
+            self._physics_steps += 1
+            if scene.data.ncon and scene.in_collision():
+                self._collided = True
+            elif self._target_distance() <= self.goal_tol:
+                self._reached = True
+            if self._collided or self._reached:
+                if k < n_sub - 1:
+                    scene.forward()  # no time passes: the readings of this state
+                return
+
+    def _target_distance(self) -> float:
+        """Robot centre to target, computed as ``run_episode`` computes it."""
+        scene = self._scene
+        assert scene is not None
+        qpos, mocap = scene.data.qpos, scene.data.mocap_pos
+        qx, qy = (int(i) for i in scene.robot_qpos_adr[:2])
+        ox, oy = (float(o) for o in scene.robot_origin)
+        tid = scene.target_mocap_id
+        return math.hypot(ox + qpos[qx] - mocap[tid, 0], oy + qpos[qy] - mocap[tid, 1])
+
+    # ------------------------------------------------------------ observation
+    def _observation(self) -> dict[str, np.ndarray]:
+        scene = self._scene
+        assert scene is not None
+        xy = scene.robot_xy()
+        ranges = scene.rangefinder_distances()
+        ranges[~np.isfinite(ranges)] = self._range  # nothing in range reads the range
+        vec = np.concatenate([xy, [scene.robot_yaw()], scene.robot_velocity(), ranges])
+        return {
+            "observation": vec.astype(np.float64, copy=False),
+            "achieved_goal": xy.copy(),
+            "desired_goal": scene.target_xy(),
+        }
+
+    def _info(self) -> dict[str, Any]:
+        scene, case = self._scene, self._case
+        assert scene is not None and case is not None
+        contacts = [list(p) for p in scene.robot_contacts()] if self._collided else []
+        return {
+            "is_success": bool(self._reached),
+            "collision": bool(self._collided),
+            "contacts": contacts,
+            "distance": self._target_distance(),
+            "sim_time": scene.time,
+            "time_limit": float(case.time_limit),
+            "elapsed_steps": self._control_steps,
+            "scenario": self._scenario.name,
+            "case": case.name,
+            "knowledge": case.knowledge,
+        }
+
+    def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any = None) -> np.ndarray:
+        """The reward for reaching ``desired_goal`` from ``achieved_goal`` (both (..., 2)).
+
+        Vectorised (GoalEnv's signature; ``info`` is not used): ``"sparse"`` gives 1.0
+        within ``goal_tol`` and 0.0 beyond, ``"dense"`` ``exp(-distance)``.
+        """
+        a = np.asarray(achieved_goal, dtype=np.float64)
+        d = np.asarray(desired_goal, dtype=np.float64)
+        if a.shape[-1:] != (2,) or d.shape[-1:] != (2,):
+            raise ValueError(
+                f"achieved_goal, desired_goal: expected (..., 2) arrays, got shapes "
+                f"{a.shape} and {d.shape}"
+            )
+        distance = np.linalg.norm(a - d, axis=-1)
+        if self.reward_type == "sparse":
+            return (distance <= self.goal_tol).astype(np.float64)
+        return np.exp(-distance)
+
+    # ---------------------------------------------------------------- render
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: the current frame, (height, width, 3) uint8."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() was called without a render_mode; make the env with "
+                "render_mode='rgb_array'"
+            )
+            return None
+        if self._scene is None:
+            raise RuntimeError("call reset() before render()")
+        if self._renderer is None:
+            from apf_mujoco.sim.render import EpisodeRenderer  # lazy: OpenGL
+
+            self._renderer = EpisodeRenderer(
+                self._scene,
+                width=self._width,
+                height=self._height,
+                camera=self._camera,
+                show_rays=self._show_rays,
+            )
+        return self._renderer.render()
+
+    def _close_renderer(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def close(self) -> None:
+        """Close the renderer (the env may still be reset and used afterwards)."""
+        self._close_renderer()
