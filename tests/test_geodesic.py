@@ -52,9 +52,18 @@ def _reference_dijkstra(free, factor, seeds, seed_dist, h):
     return dist
 
 
+#: D0 of the test grids: a cell of clearance c < D0 costs 1 + (D0 - c) / D0 (cost 1).
+_D0 = 0.2
+
+
 def _field(free, factor, seeds, seed_dist, h):
-    clearance = np.zeros(free.shape)
-    return geodesic.GeodesicField(np.zeros(2), h, 0.0, clearance, free, factor, seeds, seed_dist)
+    """A field over ``free`` whose cells cost ``factor`` (in [1, 2)): the clearance
+    that gives that factor, ``-1`` where blocked; and the factors it really gives."""
+    clr = np.where(free, _D0 * (2.0 - factor), -1.0)
+    padded = np.pad(clr, geodesic._PAD, constant_values=-np.inf)
+    field = geodesic.GeodesicField(np.zeros(2), h, 0.0, _D0, 1.0, padded, seeds, seed_dist)
+    eff = np.where(clr < _D0, 1.0 + np.minimum((_D0 - clr) / _D0, 1.0), 1.0)
+    return field, eff
 
 
 def _random_grid(seed):
@@ -72,7 +81,7 @@ def _random_grid(seed):
 def test_compiled_grid_search_equals_the_reference(seed):
     _, free, factor, seeds, seed_dist = _random_grid(seed)
     h = 0.1
-    field = _field(free, factor, seeds, seed_dist, h)
+    field, factor = _field(free, factor, seeds, seed_dist, h)
     every = np.arange(free.size)
     field.settle(every)
     dist = field.distances(every)
@@ -94,9 +103,9 @@ def test_stopped_and_resumed_searches_settle_exact_distances(seed):
     cell nearer than it is settled."""
     rng, free, factor, seeds, seed_dist = _random_grid(seed + 10)
     h = 0.1
+    field, factor = _field(free, factor, seeds, seed_dist, h)
     ref = _reference_dijkstra(free, factor, seeds, seed_dist, h)
     reach = np.flatnonzero(np.isfinite(ref))
-    field = _field(free, factor, seeds, seed_dist, h)
     every = np.arange(free.size)
     for _ in range(3):
         ask = rng.choice(reach, size=min(4, len(reach)), replace=False)

@@ -67,15 +67,16 @@ _MOVES = np.array(
 
 
 @njit(cache=True)
-def _clearance_grid(boxes, circles, W, H, r, h, nx, ny, cap):
+def _clearance_grid(boxes, circles, W, H, r, h, nx, ny, cap, pad):
     """C-space clearance of every cell centre, capped at ``cap`` (only obstacles
-    within ``cap`` of a cell are looked at: time in proportion to their area)."""
-    clr = np.empty((ny, nx))
+    within ``cap`` of a cell are looked at: time in proportion to their area),
+    in a grid padded by ``pad`` cells of clearance ``-inf`` on every side."""
+    clr = np.full((ny + 2 * pad, nx + 2 * pad), -np.inf)
     for j in range(ny):
         y = (j + 0.5) * h
         for i in range(nx):
             x = (i + 0.5) * h
-            clr[j, i] = min(min(min(x, W - x), min(y, H - y)) - r, cap)
+            clr[j + pad, i + pad] = min(min(min(x, W - x), min(y, H - y)) - r, cap)
     reach = cap + r + h
     for b in range(boxes.shape[0]):
         c = abs(boxes[b, 4])
@@ -90,8 +91,8 @@ def _clearance_grid(boxes, circles, W, H, r, h, nx, ny, cap):
             y = (j + 0.5) * h
             for i in range(i0, i1 + 1):
                 d, _, _, _ = _box_feature((i + 0.5) * h, y, boxes[b])
-                if d - r < clr[j, i]:
-                    clr[j, i] = d - r
+                if d - r < clr[j + pad, i + pad]:
+                    clr[j + pad, i + pad] = d - r
     for k in range(circles.shape[0]):
         cx = circles[k, 0]
         cy = circles[k, 1]
@@ -106,8 +107,8 @@ def _clearance_grid(boxes, circles, W, H, r, h, nx, ny, cap):
             for i in range(i0, i1 + 1):
                 x = (i + 0.5) * h
                 d = math.sqrt((x - cx) ** 2 + (y - cy) ** 2) - R - r
-                if d < clr[j, i]:
-                    clr[j, i] = d
+                if d < clr[j + pad, i + pad]:
+                    clr[j + pad, i + pad] = d
     return clr
 
 
@@ -133,14 +134,23 @@ def _move_tables(W: int, h: float, moves: np.ndarray):
     )
 
 
+@njit(cache=True, inline="always")
+def _cost_factor(c, D0, cost):
+    """The cost factor of a cell of clearance ``c``: ``1 + cost * (D0 - c) / D0``
+    below ``D0`` (at most ``1 + cost``), else 1."""
+    if c >= D0:
+        return 1.0
+    return 1.0 + cost * min((D0 - c) / D0, 1.0)
+
+
 #: Slots of the bucket queue's ring: a move spans at most 5 buckets (see :func:`_search`).
 _SLOTS = 8
 
 
 @njit(cache=True)
 def _search(
-    ok, fac, dist, nxt, done, head, e_node, e_next, state, delta, via1, via2, length, h,
-    mark, stamp, targets, allowed, bound,
+    clr, margin, D0, cost, dist, nxt, done, head, e_node, e_next, state, delta, via1, via2,
+    length, h, mark, stamp, targets, allowed, bound,
 ):  # fmt: skip
     """Go on with Dijkstra's search from the goal until at most ``allowed`` of
     the ``targets`` (padded cells) are unsettled, or every cell within ``bound``
@@ -148,8 +158,10 @@ def _search(
     geodesic distance to the goal and ``nxt`` the cell one move closer; a
     search stopped and resumed settles the cells in the order one search would.
 
-    A move costs its length times the mean ``fac`` of its two cells (>= 1); a
-    diagonal or knight's move needs the cells it passes through free as well.
+    A cell is free where its clearance ``clr`` (padded, flat) is at least
+    ``margin``; a move costs its length times the mean :func:`_cost_factor` of its
+    two cells (>= 1); a diagonal or knight's move needs the cells it passes
+    through free as well.
     The queue is a ring of buckets of width ``h``, the least move cost: a move
     from a cell of bucket b lands in bucket b + 1 or later, so the cells of one
     bucket cannot improve each other and settling bucket after bucket is exact.
@@ -178,12 +190,16 @@ def _search(
             if mark[c] == stamp:
                 left -= 1
             d = dist[c]
-            fc = fac[c]
+            fc = _cost_factor(clr[c], D0, cost)
             for mv in range(nm):
                 cc = c + delta[mv]
-                if done[cc] or not (ok[cc] and ok[c + via1[mv]] and ok[c + via2[mv]]):
+                if done[cc] or not (
+                    clr[cc] >= margin
+                    and clr[c + via1[mv]] >= margin
+                    and clr[c + via2[mv]] >= margin
+                ):
                     continue
-                nd = d + length[mv] * (fc + fac[cc])
+                nd = d + length[mv] * (fc + _cost_factor(clr[cc], D0, cost))
                 if nd < dist[cc]:
                     dist[cc] = nd
                     nxt[cc] = c
@@ -237,10 +253,12 @@ def _pull_taut(pts, clr, D0, keep_fraction, w):
 
 
 @njit(cache=True)
-def _near_cells(px, py, radius, free, h, w, min_clear):
-    """Free cells within ``radius`` of ``p`` whose centre ``p`` reaches by a
-    straight segment of clearance >= ``min_clear``; and their distances."""
-    ny, nx = free.shape
+def _near_cells(px, py, radius, clr, pad, margin, h, w, min_clear):
+    """Free cells (clearance ``clr`` >= ``margin``; ``clr`` padded by ``pad``)
+    within ``radius`` of ``p`` whose centre ``p`` reaches by a straight segment of
+    clearance >= ``min_clear``; and their distances."""
+    ny = clr.shape[0] - 2 * pad
+    nx = clr.shape[1] - 2 * pad
     i0 = max(0, int((px - radius) // h))
     i1 = min(nx - 1, int((px + radius) // h))
     j0 = max(0, int((py - radius) // h))
@@ -250,7 +268,7 @@ def _near_cells(px, py, radius, free, h, w, min_clear):
     m = 0
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
-            if not free[j, i]:
+            if not clr[j + pad, i + pad] >= margin:
                 continue
             cx = (i + 0.5) * h
             cy = (j + 0.5) * h
@@ -261,28 +279,6 @@ def _near_cells(px, py, radius, free, h, w, min_clear):
             dists[m] = dd
             m += 1
     return cells[:m], dists[:m]
-
-
-@njit(cache=True)
-def _padded_grids(clr, margin, D0, cost, pad):
-    """From the cells' clearances: which are free (``clr >= margin``), and, padded
-    by ``pad`` blocked cells and flat, the same and each cell's cost factor
-    ``1 + cost * (D0 - c) / D0`` where its clearance ``c`` is below ``D0`` (one pass)."""
-    ny, nx = clr.shape
-    W = nx + 2 * pad
-    free = np.empty((ny, nx), dtype=np.bool_)
-    ok = np.zeros((ny + 2 * pad) * W, dtype=np.bool_)
-    fac = np.ones((ny + 2 * pad) * W)
-    for j in range(ny):
-        row = (j + pad) * W + pad
-        for i in range(nx):
-            c = clr[j, i]
-            f = c >= margin
-            free[j, i] = f
-            ok[row + i] = f
-            if c < D0:
-                fac[row + i] = 1.0 + cost * min((D0 - c) / D0, 1.0)
-    return free, ok, fac
 
 
 #: The padding of the search grid (a knight's move reaches 2 cells out): no bounds checks.
@@ -306,28 +302,22 @@ class GeodesicField:
         goal: np.ndarray,
         h: float,
         margin: float,
+        D0: float,
+        cost: float,
         clearance: np.ndarray,
-        free: np.ndarray,
-        factor: np.ndarray,
         seeds: np.ndarray,
         seed_dist: np.ndarray,
-        *,
-        padded: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
-        """``factor``: each cell's cost factor (>= 1); ``padded``: ``free`` and
-        ``factor`` already padded and flat (:func:`_padded_grids`), else ``None``."""
+        """``clearance``: of the cell centres, padded by ``_PAD`` cells of ``-inf``
+        (:func:`_clearance_grid`); ``seeds``: the cells that see the goal, at
+        ``seed_dist``; ``D0``, ``cost``: the cost factor (:func:`_cost_factor`)."""
         self.goal, self.h, self.margin = goal, h, margin
-        self.clearance, self.free = clearance, free
-        ny, nx = free.shape
-        self._W = W = nx + 2 * _PAD
-        if padded is None:
-            ok = np.zeros((ny + 2 * _PAD, W), dtype=np.bool_)
-            ok[_PAD:-_PAD, _PAD:-_PAD] = free
-            fac = np.ones(ok.shape)
-            fac[_PAD:-_PAD, _PAD:-_PAD] = factor
-            padded = (ok.ravel(), fac.ravel())
-        self._ok, self._fac = padded
-        n = self._ok.shape[0]
+        self._D0, self._cost = float(D0), float(cost)
+        self._clr = clearance
+        self._clr_flat = clearance.ravel()
+        self._W = W = clearance.shape[1]
+        self.shape = (clearance.shape[0] - 2 * _PAD, W - 2 * _PAD)
+        n = self._clr_flat.shape[0]
         self._dist = np.full(n, np.inf)
         # written before it is read: a cell's next cell once it is reached (-1 at the seeds)
         self._nxt = np.empty(n, dtype=np.int64)
@@ -353,20 +343,31 @@ class GeodesicField:
         self._state = np.array([cur, len(p), len(p)], dtype=np.int64)
 
     @property
+    def clearance(self) -> np.ndarray:
+        """The C-space clearance of each cell centre, ``(ny, nx)`` (capped at ``D0``)."""
+        return self._clr[_PAD:-_PAD, _PAD:-_PAD]
+
+    @property
+    def free(self) -> np.ndarray:
+        """Which cells are free (clearance >= ``margin``), ``(ny, nx)``."""
+        return self.clearance >= self.margin
+
+    @property
     def settled(self) -> int:
         """How many cells are settled so far (the work done: for the benchmarks)."""
         return int(np.count_nonzero(self._done))
 
     def _padded(self, cells: np.ndarray) -> np.ndarray:
-        j, i = np.divmod(np.asarray(cells, dtype=np.int64), self.free.shape[1])
+        j, i = np.divmod(np.asarray(cells, dtype=np.int64), self.shape[1])
         return (j + _PAD) * self._W + i + _PAD
 
     def _unpadded(self, p: np.ndarray) -> np.ndarray:
         j, i = np.divmod(np.asarray(p, dtype=np.int64), self._W)
-        return (j - _PAD) * self.free.shape[1] + i - _PAD
+        return (j - _PAD) * self.shape[1] + i - _PAD
 
     def centres(self, cells: np.ndarray) -> np.ndarray:
-        nx = self.free.shape[1]
+        """The centres (m) of the cells numbered ``cells``."""
+        nx = self.shape[1]
         j, i = np.divmod(np.asarray(cells, dtype=np.int64), nx)
         return np.column_stack([(i + 0.5) * self.h, (j + 0.5) * self.h])
 
@@ -382,9 +383,9 @@ class GeodesicField:
         self._stamp += 1
         delta, via1, via2, length = self._tables
         self._e_node, self._e_next = _search(
-            self._ok, self._fac, self._dist, self._nxt, self._done, self._head, self._e_node,
-            self._e_next, self._state, delta, via1, via2, length, self.h, self._mark,
-            self._stamp, targets, allowed, float(bound),
+            self._clr_flat, self.margin, self._D0, self._cost, self._dist, self._nxt,
+            self._done, self._head, self._e_node, self._e_next, self._state, delta, via1,
+            via2, length, self.h, self._mark, self._stamp, targets, allowed, float(bound),
         )  # fmt: skip
 
     def distances(self, cells: np.ndarray) -> np.ndarray:
@@ -398,7 +399,9 @@ class GeodesicField:
         reaches in a straight line, the one with the shortest way on; -1 if none."""
         reach = 2.5 * self.h + max(0.0, self.margin - world.clearance(q))
         qx, qy = float(q[0]), float(q[1])
-        cells, d = _near_cells(qx, qy, reach, self.free, self.h, world.kernel, 0.0)
+        cells, d = _near_cells(
+            qx, qy, reach, self._clr, _PAD, self.margin, self.h, world.kernel, 0.0
+        )
         if len(cells) == 0:
             return -1
         self.settle(cells, allowed=len(np.unique(cells)) - 1)  # the first one reached
@@ -446,12 +449,12 @@ def geodesic_field(
     if key in memo:
         return memo[key]
     k = world.kernel
-    clr = _clearance_grid(k.boxes, k.circles, k.width, k.height, k.radius, h, nx, ny, D0)
-    free, ok, fac = _padded_grids(clr, margin, D0, tuning.clearance_cost, _PAD)
-    seeds, seed_d = _near_cells(float(g[0]), float(g[1]), 2.5 * h + D0, free, h, k, 0.0)
+    clr = _clearance_grid(k.boxes, k.circles, k.width, k.height, k.radius, h, nx, ny, D0, _PAD)
+    reach = 2.5 * h + D0
+    seeds, seed_d = _near_cells(float(g[0]), float(g[1]), reach, clr, _PAD, margin, h, k, 0.0)
     field = None
     if len(seeds):
-        field = GeodesicField(g, h, margin, clr, free, None, seeds, seed_d, padded=(ok, fac))
+        field = GeodesicField(g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d)
     memo[key] = field
     return field
 
@@ -471,8 +474,7 @@ def geodesic_way(
         return None
     cells = field.cells_to_goal(c)
     pts = np.vstack([qa[None], field.centres(cells), g[None]])
-    nx = field.free.shape[1]
-    j, i = np.divmod(cells, nx)
+    j, i = np.divmod(cells, field.shape[1])
     clr = np.concatenate([[world.clearance(qa)], field.clearance[j, i], [world.clearance(g)]])
     keep = 1.0 - tuning.rs_tolerance_fraction
     return pts[_pull_taut(pts, clr, params.D0, keep, world.kernel)]
@@ -553,7 +555,7 @@ def _walk_back(
     field = geodesic_field(world, goal, params, tuning)
     if field is None:
         return np.zeros((0, 2))
-    ny, nx = field.free.shape
+    ny, nx = field.shape
     i = np.clip((track[:, 0] / field.h).astype(np.int64), 0, nx - 1)
     j = np.clip((track[:, 1] / field.h).astype(np.int64), 0, ny - 1)
     cells = j * nx + i

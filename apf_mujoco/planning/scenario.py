@@ -473,7 +473,7 @@ class Tuning:
     #: Cell size (m) of the grid the geodesic (the way to the goal on the map) is
     #: measured on; coarser in big worlds (at most ``geodesic_max_cells`` cells).
     geodesic_cell: float = 0.1
-    geodesic_max_cells: int = 400_000
+    geodesic_max_cells: int = 1_000_000
     #: The geodesic's price of going closer than D0 to a wall: a move at
     #: clearance ``c < D0`` costs ``1 + clearance_cost * (D0 - c) / D0`` times its length.
     clearance_cost: float = 1.0
