@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from apf_mujoco import __version__
+from apf_mujoco.bench._cli import whole_number
 from apf_mujoco.extras import MissingExtraError, require
 from apf_mujoco.output import (
     JSON_FORMATS,
@@ -441,23 +442,6 @@ def cmd_run(args: argparse.Namespace) -> int:
 # -------------------------------------------------------------------------- parser
 
 
-def _whole_number(lo: int, hi: int, *, even: bool = False):
-    """An argparse ``type``: a whole number in ``lo..hi`` (and even, if asked)."""
-
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"must be in {lo}..{hi}, got {v}")
-        if even and v % 2:
-            raise argparse.ArgumentTypeError(f"must be even (H.264 in yuv420p), got {v}")
-        return v
-
-    return parse
-
-
 def _speed_factor(text: str) -> float:
     """An argparse ``type``: a finite number >= 0 (``--viewer-speed``)."""
     try:
@@ -655,21 +639,21 @@ def _add_run_command(sub) -> None:
     )
     ru.add_argument(
         "--width",
-        type=_whole_number(side_lo, side_hi, even=True),
+        type=whole_number(side_lo, side_hi, even=True),
         default=640,
         metavar="PIXELS",
         help=f"video width, an even number in {side_lo}..{side_hi}",
     )
     ru.add_argument(
         "--height",
-        type=_whole_number(side_lo, side_hi, even=True),
+        type=whole_number(side_lo, side_hi, even=True),
         default=480,
         metavar="PIXELS",
         help=f"video height, an even number in {side_lo}..{side_hi}",
     )
     ru.add_argument(
         "--fps",
-        type=_whole_number(fps_lo, fps_hi),
+        type=whole_number(fps_lo, fps_hi),
         default=30,
         help=f"video frames (--viewer: window updates) per simulated second, {fps_lo}..{fps_hi}",
     )
@@ -780,21 +764,21 @@ def _add_import_map_command(sub) -> None:
     )
     im.add_argument(
         "--max-cases",
-        type=_whole_number(1, MAX_CASES),
+        type=whole_number(1, MAX_CASES),
         metavar="N",
         help="take only the first N valid --scen problems",
     )
     im.add_argument(
-        "--bucket", type=_whole_number(0, 2**31), metavar="B", help="take only --scen bucket B"
+        "--bucket", type=whole_number(0, 2**31), metavar="B", help="take only --scen bucket B"
     )
     im.add_argument(
         "--random-cases",
-        type=_whole_number(1, MAX_CASES),
+        type=whole_number(1, MAX_CASES),
         metavar="N",
         help="add N random solvable cases random-<i> (default: 10 when there are no others)",
     )
     im.add_argument(
-        "--seed", type=_whole_number(0, 2**63 - 1), default=0, help="seed of the random cases"
+        "--seed", type=whole_number(0, 2**63 - 1), default=0, help="seed of the random cases"
     )
     im.add_argument("--name", help="scenario name (default: the map file's name)")
     im.set_defaults(func=cmd_import_map)

@@ -1,4 +1,4 @@
-"""Command-line pieces shared by the bench commands (``reproduce``, ``generate``).
+"""Command-line pieces shared by the commands (``reproduce``, ``generate``, ``sweep``, ``run``).
 
 Their parsers raise :class:`UsageError` instead of exiting, so each ``main``
 prints one line and returns exit code 2; ``--help`` shows every option's default.
@@ -12,7 +12,14 @@ import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 
-__all__ = ["Parser", "UsageError", "int_at_least", "no_sigint_in_workers", "parse_args"]
+__all__ = [
+    "Parser",
+    "UsageError",
+    "int_at_least",
+    "no_sigint_in_workers",
+    "parse_args",
+    "whole_number",
+]
 
 
 class UsageError(Exception):
@@ -87,3 +94,20 @@ def no_sigint_in_workers() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def whole_number(lo: int, hi: int, *, even: bool = False) -> Callable[[str], int]:
+    """An argparse ``type``: a whole number in ``lo..hi`` (and even, if asked)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must be in {lo}..{hi}, got {v}")
+        if even and v % 2:
+            raise argparse.ArgumentTypeError(f"must be even (H.264 in yuv420p), got {v}")
+        return v
+
+    return parse

@@ -84,7 +84,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from apf_mujoco import __version__
-from apf_mujoco.bench._cli import no_sigint_in_workers
+from apf_mujoco.bench._cli import no_sigint_in_workers, whole_number
 from apf_mujoco.bench.families import FAMILIES, MAX_SIZE, MIN_SIZE
 from apf_mujoco.output import (
     PLOT_FORMATS,
@@ -1367,19 +1367,6 @@ def _number_arg(lo: float, hi: float, what: str) -> Callable[[str], float]:
     return parse
 
 
-def _int_arg(lo: int, hi: int) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"expected {lo}..{hi}, got {v}")
-        return v
-
-    return parse
-
-
 def _default_jobs() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -1445,7 +1432,7 @@ def add_sweep_commands(sub: Any, formatter_class: type | None = None) -> None:
         help=f"knowledge levels of the cases, of {', '.join(KNOWLEDGE_LEVELS)}; partial and "
         "unknown need --mode run (default: known)",
     )
-    sw.add_argument("--cases", type=_int_arg(1, 1000), default=3, help="cases per world")
+    sw.add_argument("--cases", type=whole_number(1, 1000), default=3, help="cases per world")
     sw.add_argument(
         "--shard",
         type=_shard_arg,
@@ -1456,7 +1443,7 @@ def add_sweep_commands(sub: Any, formatter_class: type | None = None) -> None:
     )
     sw.add_argument(
         "--jobs",
-        type=_int_arg(1, 4096),
+        type=whole_number(1, 4096),
         default=_default_jobs(),
         metavar="N",
         help="local worker processes (1: in this process); with --ray local, Ray's CPUs",
