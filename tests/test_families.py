@@ -109,6 +109,9 @@ def test_options_change_the_world() -> None:
         ({"family": "rooms", "door_width": 0.3}, "door_width"),
         ({"family": "maze", "corridor_width": 15.0}, "corridor_width"),
         ({"family": "paper_like", "knowledge": "psychic"}, "knowledge"),
+        ({"family": "rooms", "movers": -1}, "movers"),
+        ({"family": "rooms", "movers": 21}, "movers"),
+        ({"family": "rooms", "movers": 1.5}, "movers"),
     ],
 )
 def test_bad_arguments_are_named(kwargs: dict, named: str) -> None:
@@ -239,3 +242,32 @@ def test_benchmark_records_and_collisions(monkeypatch) -> None:
     assert (row["successes"], row["solvable"], row["collisions"]) == (0, 1, 1)
     table = fb.family_markdown(data)
     assert table.startswith("| family |") and "0 / 1 (1 collided)" in table
+
+
+def test_movers_cross_the_ways_and_leave_the_world_alone() -> None:
+    """``movers``: moving cylinders across the cases' shortest ways, clear of the
+    walls where they patrol and of every start and goal; the static world and
+    the cases stay as they were, and the same seed gives the same movers."""
+    from shapely.geometry import LineString, Point
+
+    from apf_mujoco.planning.geodesic import geodesic_way
+    from apf_mujoco.planning.scenario import Params, Tuning
+
+    plain = family_scenario("rooms", size=12.0, seed=2, n_cases=2)
+    scn = family_scenario("rooms", size=12.0, seed=2, n_cases=2, movers=3)
+    again = family_scenario("rooms", size=12.0, seed=2, n_cases=2, movers=3)
+    assert scn.obstacles == plain.obstacles and scn.cases == plain.cases
+    assert scn.moving_obstacles == again.moving_obstacles and len(scn.moving_obstacles) >= 2
+    world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+    ways = [LineString(geodesic_way(world, c.start, c.goal, Params(), Tuning())) for c in scn.cases]
+    for m in scn.moving_obstacles:
+        a, b = (np.asarray(p) for p in m.motion.path)
+        patrol = LineString([a, b])
+        assert any(patrol.intersects(w) for w in ways), "crosses a way"
+        for t in np.linspace(0.0, 1.0, 21):
+            # the cylinder keeps 0.05 m off every wall along its patrol
+            gap = world.clearance(a + t * (b - a)) + scn.robot.radius - m.shape.radius
+            assert gap >= 0.05 - 1e-9
+        for c in scn.cases:
+            for x in (c.start, c.goal):
+                assert patrol.distance(Point(x)) > m.shape.radius + scn.robot.radius

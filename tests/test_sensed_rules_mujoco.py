@@ -7,7 +7,9 @@ wall-following escape must be decided by the rule the case is named after and
 take the side that rule implies; the robot then reaches the goal without
 contact. The mechanism switches show that the rule is what decides: without
 the moving tendency rule (c) falls back to (d), without the visible sides
-rules (a)-(b) do too.
+rules (a)-(b) do too. These are the paper's rules: the cases run with
+``--rules paper``; with rules ``"ours"`` (the last test) the escape is the way
+on the map seen so far, which goes round the nearer end as well.
 """
 
 from __future__ import annotations
@@ -48,9 +50,10 @@ def scn():
     return load_scenario("sensed_rules")
 
 
-def _run(scn, name: str, seed: int = 0, without: frozenset[str] = frozenset()):
-    if without:
-        scn = dataclasses.replace(scn, tuning=Tuning(without=without))
+def _run(scn, name: str, seed: int = 0, without: frozenset[str] = frozenset(), rules="paper"):
+    """Run ``name`` with the paper's rules (a)-(d) (``--rules paper``; with rules
+    ``"ours"`` the escape is the way on the map seen so far)."""
+    scn = dataclasses.replace(scn, tuning=Tuning(without=without, rules=rules))
     return run_episode(scn, scn.case(name), "improved-apf-rs", seed=seed)
 
 
@@ -140,3 +143,14 @@ def test_rules_a_and_b_are_the_visible_sides(scn, name):
     # head-on and no side to go by: neither (a) nor (b), and the tendency is
     # the wall's normal, so the side is random
     assert res.wall_rules[0] == "d", res.wall_rules
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_ours_escape_on_the_map_seen_so_far(scn, name):
+    """Rules ``"ours"``: the way on the map seen so far decides the escape
+    ("seen"), and it is no longer than the paper's rule made it."""
+    res = _run(scn, name, rules="ours")
+    assert res.success and not res.collided, res.reason
+    assert res.wall_rules and res.wall_rules[0] == "seen", res.wall_rules
+    straight = math.dist(scn.case(name).start, scn.case(name).goal)
+    assert res.path_length <= EXPECTED[name][2] * straight, res.path_length / straight

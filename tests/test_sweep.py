@@ -306,6 +306,9 @@ BAD = [
     (["--jobs", "0"], "--jobs"),
     (["--sizes", "1"], "--sizes"),
     (["--ray", ""], "--ray"),
+    (["--movers", "2"], "--movers"),  # plan mode: the static map only
+    (["--mode", "run", "--movers", "-1"], "--movers"),
+    (["--mode", "run", "--movers", "99"], "--movers"),
 ]
 
 
@@ -398,3 +401,21 @@ def test_ctrl_c_keeps_complete_lines_and_ends_the_pool(reference, tmp_path):
     assert 1 <= len(rows) < 1000 and len({key_of(r) for r in rows}) == len(rows)
     time.sleep(0.5)
     assert not [p for p in workers if _alive(p)], "pool workers left running"
+
+
+def test_movers_are_driven_and_recorded(tmp_path):
+    """``--movers``: the worlds get moving cylinders across their ways, the
+    setting is in every row (and absent at 0, so older files stay resumable),
+    and the run records say how the cases ended."""
+    cfg = SweepConfig(
+        families=("rooms",), sizes=(12.0,), seeds=(1, 2), cases=1, mode="run",
+        knowledge=("unknown",), movers=2,
+    )  # fmt: skip
+    assert "movers" not in SweepConfig(**SMALL).settings()
+    report = run_sweep(cfg, tmp_path / "movers.jsonl")
+    (row,) = report.rows
+    assert row["settings"]["movers"] == 2
+    (case,) = row["cases"]
+    assert case["success"] and not case["collided"], case["reason"]
+    assert case["wall_rules"] and case["stood_still_s"] < 1.0
+    assert case["goal_winding_deg"] >= 0.0

@@ -55,6 +55,8 @@ def _replanner(tuning: Tuning | None = None) -> Replanner:
             ],
         }
     )
+    # the paper's rule (c): with rules "ours" the escape is the way on the seen map
+    tuning = Tuning(rules="paper") if tuning is None else tuning
     return Replanner(scn, scn.cases[0], "improved-apf", tuning=tuning)
 
 
@@ -82,6 +84,6 @@ def test_rule_c_keeps_the_direction_the_robot_was_moving(sense):
 
 
 def test_without_the_tendency_the_side_is_drawn_at_random():
-    rp = _replanner(Tuning(without=frozenset({"moving_tendency"})))
+    rp = _replanner(Tuning(rules="paper", without=frozenset({"moving_tendency"})))
     _approach_obliquely(rp, +1)
     assert rp.rules_used == ["d"]

@@ -53,7 +53,13 @@ Families and their options (``family_options``; all lengths in metres):
                 each, plus ``u_traps`` U-shaped traps (default one per 400 m^2).
 
 Options every family takes: ``margin`` (0.2), ``separation`` (0.5), ``max_tries``
-(20) and ``knowledge`` (``"known"``) of the cases.
+(20), ``knowledge`` (``"known"``) of the cases, and ``movers`` (0): moving
+cylinders (radius :data:`MOVER_RADIUS`, :data:`MOVER_SPEED` m/s, back and forth)
+that cross the cases' ways -- the shortest way of case ``i % cases`` -- at a
+random point of its middle half, across it from wall to wall: across the
+corridor, the door or the gap between trees that the way takes there. They are
+drawn from their own random stream, so ``movers`` never changes the static
+world or the cases.
 
 Obstacle counts with the default options, measured on seeds 0-2 at 20 / 50 /
 100 m (:data:`OBSTACLE_RANGES` gives the documented range per 100 m^2): maze
@@ -202,7 +208,15 @@ COMMON_OPTIONS: dict[str, object] = {
     "separation": 0.5,
     "max_tries": 20,
     "knowledge": "known",
+    "movers": 0,
 }
+
+#: ``movers``: radius (m) and speed (m/s) of the moving cylinders ...
+MOVER_RADIUS = 0.25
+MOVER_SPEED = 0.4
+#: ... the longest stretch (m) either side of the way each patrols, and the most of them.
+MOVER_REACH = 3.0
+MAX_MOVERS = 20
 
 
 # ------------------------------------------------------------------ case placement
@@ -675,6 +689,7 @@ def family_scenario(
         ),
         knowledge=str(knowledge),
     )
+    movers = _integer("movers", opts.pop("movers", COMMON_OPTIONS["movers"]), 0, MAX_MOVERS)
     rng = np.random.default_rng([int(seed), FAMILIES.index(family)])
     for _ in range(common.max_tries):
         obstacles, candidates = _BUILDERS[family](rng, common, **opts)
@@ -686,7 +701,9 @@ def family_scenario(
         world = WorldView.from_shapes((size, size), r, obstacles)
         cases = _place_cases(rng, world, candidates, common, n_cases)
         if cases is not None:
-            return _scenario(family, int(seed), common, obstacles, cases, family_options)
+            mover_rng = np.random.default_rng([int(seed), FAMILIES.index(family), 1])
+            moving = _movers(mover_rng, world, cases, movers)
+            return _scenario(family, int(seed), common, obstacles, cases, family_options, moving)
         if family in _CONNECTED:
             break  # a redraw would not help: the constraints are too tight
     raise GenerationError(
@@ -700,6 +717,71 @@ def _allowed_options(family: str) -> set[str]:
     return set(family_defaults(family))
 
 
+def _movers(
+    rng: np.random.Generator,
+    world: WorldView,
+    cases: Sequence[tuple[np.ndarray, np.ndarray]],
+    n: int,
+) -> list[dict[str, Any]]:
+    """``n`` moving cylinders across the cases' shortest ways (module doc), as
+    scenario-file entries."""
+    if n == 0:
+        return []
+    from apf_mujoco.planning.geodesic import geodesic_way
+    from apf_mujoco.planning.scenario import Params, Tuning
+
+    out: list[dict[str, Any]] = []
+    R, r = MOVER_RADIUS, world.robot_radius
+    for i in range(n):
+        s, g = cases[i % len(cases)]
+        way = geodesic_way(world, s, g, Params(), Tuning())
+        if way is None:
+            continue
+        seg = np.hypot(*np.diff(way, axis=0).T)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        for _ in range(20):  # a point of the middle half away from start and goal
+            at = float(rng.uniform(0.25, 0.75)) * cum[-1]
+            k = min(int(np.searchsorted(cum, at, side="right")) - 1, len(seg) - 1)
+            tangent = (way[k + 1] - way[k]) / max(seg[k], 1e-12)
+            p = way[k] + tangent * (at - cum[k])
+            if min(np.hypot(*(p - s)), np.hypot(*(p - g))) > 2.0 * (R + r) + 0.5:
+                break
+        else:
+            continue
+        normal = np.array([-tangent[1], tangent[0]])
+        ends = []
+        for sign in (1.0, -1.0):
+            d = 0.0  # out along the normal while the cylinder keeps 0.05 m off every wall
+            while (
+                d < MOVER_REACH and world.clearance(p + sign * (d + 0.05) * normal) > R - r + 0.05
+            ):
+                d += 0.05
+            ends.append(p + sign * d * normal)
+        a, b = ends
+        if float(np.hypot(*(a - b))) < 0.1:
+            continue
+        keep = 2.0 * (R + r) + 0.3  # never across a start or a goal
+        if any(_segment_distance(np.asarray(x), a, b) < keep for c in cases for x in c):
+            continue
+        out.append(
+            {
+                "type": "cylinder",
+                "radius": R,
+                "path": [[float(a[0]), float(a[1])], [float(b[0]), float(b[1])]],
+                "speed": MOVER_SPEED,
+                "loop": True,
+            }
+        )
+    return out
+
+
+def _segment_distance(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance from ``x`` to the segment ``a``-``b``."""
+    ab = b - a
+    t = float(np.clip(np.dot(x - a, ab) / max(float(np.dot(ab, ab)), 1e-18), 0.0, 1.0))
+    return float(np.hypot(*(a + t * ab - x)))
+
+
 def _scenario(
     family: str,
     seed: int,
@@ -707,6 +789,7 @@ def _scenario(
     obstacles: Sequence[Obstacle],
     cases: Sequence[tuple[np.ndarray, np.ndarray]],
     options: Mapping[str, Any],
+    moving: Sequence[dict[str, Any]] = (),
 ) -> Scenario:
     size = common.size
     data = {
@@ -715,6 +798,7 @@ def _scenario(
         "world": {"size": [size, size]},
         "robot": {"radius": common.robot_radius},
         "obstacles": [shape_to_dict(o) for o in obstacles],
+        **({"moving_obstacles": list(moving)} if moving else {}),
         "cases": [
             {
                 "name": f"c{i + 1}",

@@ -160,6 +160,8 @@ TIMING_KEYS: frozenset[str] = frozenset(
 #: Most seeds in one sweep, most shards.
 MAX_SEEDS = 100_000
 MAX_SHARDS = 1_000_000
+#: The most moving cylinders per world (``--movers``).
+MAX_MOVERS = 20
 
 
 class SweepError(ValueError):
@@ -283,6 +285,8 @@ class SweepConfig:
     rules: str | None = None
     without: tuple[str, ...] = ()
     shard: tuple[int, int] = (0, 1)
+    #: Moving cylinders across the cases' ways (the families' ``movers`` option).
+    movers: int = 0
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -296,6 +300,7 @@ class SweepConfig:
         set_(self, "seeds", tuple(self.seeds))
         set_(self, "shard", tuple(self.shard))
         self.check()
+        self._check_movers()
 
     def check(self) -> None:
         """Raise :class:`SweepError` naming the first bad option."""
@@ -365,6 +370,15 @@ class SweepConfig:
                     f"mode; replanning planners: {', '.join(REPLANNERS)}",
                 )
 
+    def _check_movers(self) -> None:
+        m = self.movers
+        if isinstance(m, bool) or not isinstance(m, int) or not 0 <= m <= MAX_MOVERS:
+            raise SweepError("--movers", f"expected a whole number 0..{MAX_MOVERS}, got {m!r}")
+        if m and self.mode == "plan":
+            raise SweepError(
+                "--movers", "moving obstacles need --mode run: plan mode plans on the static map"
+            )
+
     def settings(self) -> dict[str, Any]:
         """What every row of this sweep's mode must share to be mixed in one file
         (everything but the key): written into each row, compared on resume."""
@@ -378,6 +392,8 @@ class SweepConfig:
         }
         if self.mode == "run":
             out["time_limit_s"] = None if self.time_limit is None else float(self.time_limit)
+        if self.movers:  # absent when 0: files written before the option stay resumable
+            out["movers"] = self.movers
         return out
 
     def grid(self) -> list[WorldKey]:
@@ -527,7 +543,27 @@ def _run_case_record(scn: Any, case: Any, planner: str, seed: int) -> dict[str, 
         "replan_ms_median": (
             float(statistics.median(ep.replan_times_ms)) if ep.replan_times_ms else None
         ),
+        "wall_rules": list(ep.wall_rules),
+        "goal_winding_deg": float(ep.goal_winding_deg),
+        "stood_still_s": _stood_still_s(ep),
     }
+
+
+#: ``stood_still_s``: the robot stands while it stays within this (m) of where it ended.
+STANDING_RADIUS = 0.25
+
+
+def _stood_still_s(ep: Any) -> float:
+    """How long (simulated s) the robot had stayed within :data:`STANDING_RADIUS` of
+    where the episode ended (a run that ends at the time limit standing still shows)."""
+    import numpy as np
+
+    path = np.asarray(ep.path, dtype=np.float64).reshape(-1, 2)
+    if len(path) < 2 or ep.n_control_steps < 1:
+        return 0.0
+    away = np.flatnonzero(np.hypot(*(path - path[-1]).T) > STANDING_RADIUS)
+    steps = len(path) - 1 - (int(away[-1]) + 1 if len(away) else 0)
+    return float(steps * ep.sim_time_s / ep.n_control_steps)
 
 
 def run_world(key: WorldKey | Sequence[Any], settings: Mapping[str, Any]) -> dict[str, Any]:
@@ -563,6 +599,7 @@ def run_world(key: WorldKey | Sequence[Any], settings: Mapping[str, Any]) -> dic
             n_cases=int(settings["cases"]),
             robot_radius=float(settings["robot_radius"]),
             knowledge=key.knowledge,
+            movers=int(settings.get("movers", 0)),
         )
     except ValueError as err:  # GenerationError: no such world within max_tries
         row["error"] = f"{type(err).__name__}: {err}"
@@ -1482,6 +1519,14 @@ def add_sweep_commands(sub: Any, formatter_class: type | None = None) -> None:
         metavar="MECHANISM",
         help=f"switch mechanisms off: {', '.join(MECHANISMS)}",
     )
+    sw.add_argument(
+        "--movers",
+        type=whole_number(0, MAX_MOVERS),
+        default=0,
+        metavar="N",
+        help="moving cylinders per world, each crossing a case's shortest way from wall to "
+        "wall (a corridor, a door); they need --mode run",
+    )
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
     sw.set_defaults(func=cmd_sweep)
 
@@ -1520,6 +1565,7 @@ def config_from_args(args: argparse.Namespace) -> SweepConfig:
         rules=args.rules,
         without=tuple(args.without or ()),
         shard=tuple(args.shard),
+        movers=args.movers,
     )
 
 

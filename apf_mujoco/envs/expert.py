@@ -153,7 +153,7 @@ class ApfPolicy:
         scan = Scan(position.copy(), directions, distances, env.sensing_range)
         if self._episode is None:
             self._begin(position, target, scan)
-        elif self._replanner is not None:
+        elif self._replanner is not None and not self._stopped:
             self._follow(self._replanner.update(env.sim_time, position, target, scan), position)
 
         if self._stopped:
@@ -217,10 +217,12 @@ class ApfPolicy:
             rows=rows,
             cut_loops=self.cut_loops,
             start=position,
+            sensed_filter=self.clearance_filter,
         )
         self.plan, self.n_plans = first, 1
-        # a failed one-shot plan is not driven (run_episode simulates nothing)
-        self._stopped = not replanning and not first.success
+        # a failed one-shot plan is not driven (run_episode simulates nothing), nor
+        # one that ends the episode (run_episode stops there: self.plan.reason says why)
+        self._stopped = (not replanning and not first.success) or first.ends_episode
         self._episode = env.episode
 
     def _follow(self, plan: PlanResult, position: np.ndarray) -> None:
@@ -228,3 +230,5 @@ class ApfPolicy:
         self._control.follow(plan.path, position)
         self.plan = plan
         self.n_plans += 1
+        if plan.ends_episode:  # stalled, unreachable, wall_lap: run_episode ends here
+            self._stopped = True

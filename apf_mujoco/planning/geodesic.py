@@ -70,7 +70,8 @@ _MOVES = np.array(
 def _clearance_grid(boxes, circles, W, H, r, h, nx, ny, cap, pad):
     """C-space clearance of every cell centre, capped at ``cap`` (only obstacles
     within ``cap`` of a cell are looked at: time in proportion to their area),
-    in a grid padded by ``pad`` cells of clearance ``-inf`` on every side."""
+    in a grid padded by ``pad`` cells of clearance ``-inf`` on every side.
+    Sensed points (rangefinder hits) come as circles of radius 0."""
     clr = np.full((ny + 2 * pad, nx + 2 * pad), -np.inf)
     for j in range(ny):
         y = (j + 0.5) * h
@@ -449,7 +450,10 @@ def geodesic_field(
     if key in memo:
         return memo[key]
     k = world.kernel
-    clr = _clearance_grid(k.boxes, k.circles, k.width, k.height, k.radius, h, nx, ny, D0, _PAD)
+    circles = k.circles
+    if len(k.points):  # sensed points: circles of radius 0
+        circles = np.vstack([circles, np.column_stack([k.points, np.zeros(len(k.points))])])
+    clr = _clearance_grid(k.boxes, circles, k.width, k.height, k.radius, h, nx, ny, D0, _PAD)
     reach = 2.5 * h + D0
     seeds, seed_d = _near_cells(float(g[0]), float(g[1]), reach, clr, _PAD, margin, h, k, 0.0)
     field = None

@@ -28,6 +28,8 @@ MECHANISMS: dict[str, str] = {
     "visible_sides": "sensed rules (a)-(b): go to the side in sensing range, Fig. 8(a)-(b)",
     "moving_tendency": "sensed rule (c): keep the tendency of the last five moves, Fig. 8(c)-(e)",
     "geodesic_escape": "rules ours, known map: escape along the way to the goal on the map",
+    "seen_map_escape": "rules ours, sensed worlds: escape along the way on the map seen so far",
+    "moving_prediction": "rules ours, sensed worlds: keep off where moving obstacles will be",
     "walk_back": "rules ours: walk back along the APF run to where the way to the goal is shorter",
     "loop_erasure": "rules ours: erase loops of the APF points before RS",
 }

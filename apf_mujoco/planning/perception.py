@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 def ring_directions(n: int, yaw: float = 0.0) -> np.ndarray:
@@ -69,7 +70,16 @@ def _link_gap(scan: Scan, d: np.ndarray) -> np.ndarray:
 
 def segment_runs(scan: Scan) -> np.ndarray:
     """Obstacle id per ray (``-1`` for no hit): cyclic runs of neighbouring hits
-    whose points are within the link gap of each other."""
+    whose points are within the link gap of each other (computed once per scan)."""
+    runs = scan.__dict__.get("_runs")
+    if runs is None:
+        runs = _segment_runs(scan)
+        runs.setflags(write=False)
+        scan.__dict__["_runs"] = runs
+    return runs
+
+
+def _segment_runs(scan: Scan) -> np.ndarray:
     n = len(scan.distances)
     hit = scan.hit
     ids = np.full(n, -1, dtype=np.int64)
@@ -90,13 +100,10 @@ def segment_runs(scan: Scan) -> np.ndarray:
     prev_linked = np.roll(linked, 1)
     starts = np.flatnonzero(hit & ~prev_linked)
     order = (np.arange(n) + starts[0]) % n
-    run = -1
-    for i in order:
-        if not hit[i]:
-            continue
-        if not prev_linked[i]:
-            run += 1
-        ids[i] = run
+    # in that order, a new run begins at every hit not linked to its predecessor
+    h = hit[order]
+    run = np.cumsum(h & ~prev_linked[order]) - 1
+    ids[order[h]] = run[h]
     return ids
 
 
@@ -166,29 +173,112 @@ def visible_sides(scan: Scan, heading: np.ndarray) -> tuple[Side, Side] | None:
     return _side(scan, ids, i0, -1), _side(scan, ids, i0, +1)
 
 
+def filled_gaps(scan: Scan, spacing: float, longest: float) -> np.ndarray:
+    """Points every ``spacing`` (m) between neighbouring hits of one obstacle run
+    (:func:`segment_runs`) at most ``longest`` apart: the wall between two rays,
+    which no ray passed through (the hits alone leave gaps on a wall seen
+    obliquely or far away, up to ``range * 2 pi / rays / sin(angle)`` wide)."""
+    ids = segment_runs(scan)
+    n = len(ids)
+    if n < 2:
+        return np.zeros((0, 2))
+    pts = scan.points
+    j = np.roll(np.arange(n), -1)
+    gap = np.hypot(*(pts[j] - pts).T)
+    pair = (ids >= 0) & (ids == ids[j]) & (gap > spacing) & (gap <= longest)
+    if not pair.any():
+        return np.zeros((0, 2))
+    a, b, g = pts[pair], pts[j[pair]], gap[pair]
+    k = np.ceil(g / spacing).astype(np.int64)  # pieces per gap
+    rep = np.repeat(np.arange(len(k)), k - 1)
+    t = (np.arange(len(rep)) - np.repeat(np.cumsum(k - 1) - (k - 1), k - 1) + 1) / k[rep]
+    return a[rep] + (b[rep] - a[rep]) * t[:, None]
+
+
+#: Cell keys of ``ObstacleMemory(evidence=True)``: cell indices shifted and packed in one int.
+_KEY_OFFSET = 10_000_000
+_KEY_SPAN = 2 * _KEY_OFFSET
+
+#: ``ObstacleMemory(evidence=True)``: passes of a ray that forget a remembered point ...
+PASSES_TO_FORGET = 2
+#: ... and the widest gap (m) between neighbouring hits of one run taken as wall.
+FILL_GAP = 0.6
+
+
+#: ``ObstacleMemory(evidence=True)``: a ray within this angle (degrees) of the
+#: wall through a remembered point grazes that wall, and does not forget the point.
+GRAZING_DEG = 25.0
+
+
+def _grazing(pts: np.ndarray, idx: np.ndarray, u: np.ndarray, cell: float) -> np.ndarray:
+    """Per point ``pts[idx]``: whether the ray direction ``u`` runs along the wall
+    through it (its neighbours within 3 cells give the wall's direction, the
+    principal axis of their offsets; a point with fewer than two is no wall). A
+    ray that meets a face at a small angle passes within half a cell of the
+    face's points before the one it hits."""
+    if len(idx) == 0:
+        return np.zeros(0, dtype=bool)
+    d = pts[None, :, :] - pts[idx][:, None, :]
+    dx, dy = d[..., 0], d[..., 1]
+    near = dx * dx + dy * dy <= (3.0 * cell) ** 2
+    sxx = (near * dx * dx).sum(axis=1)
+    syy = (near * dy * dy).sum(axis=1)
+    sxy = (near * dx * dy).sum(axis=1)
+    theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # the principal axis
+    sin = np.abs(u[:, 0] * np.sin(theta) - u[:, 1] * np.cos(theta))
+    return (near.sum(axis=1) >= 3) & (sin < math.sin(math.radians(GRAZING_DEG)))
+
+
 class ObstacleMemory:
     """Hit points remembered on a grid of ``cell`` metres, at most one per cell.
 
     Each update first forgets every remembered point that a ray of the new scan
     passed through (the ray reads farther than the point), then adds the new
     hits. Static obstacles stay; moving ones are forgotten once seen elsewhere.
+
+    ``evidence=True`` (rules ``"ours"``) remembers walls more firmly: a point is
+    forgotten only by a ray that passed it head-on -- not by one grazing the wall
+    through it (:func:`_grazing`), which reads far beyond the wall points beside
+    its hit -- and only after :data:`PASSES_TO_FORGET` such passes without a hit
+    in between; and the wall between neighbouring hits of one obstacle run is
+    remembered too (:func:`filled_gaps`, up to :data:`FILL_GAP` m), so that a wall
+    seen from afar does not show the gaps between its rays as doors.
     """
 
-    def __init__(self, cell: float = 0.1) -> None:
+    def __init__(self, cell: float = 0.1, *, evidence: bool = False) -> None:
         self.cell = cell
+        self.evidence = evidence
         self._cells: dict[tuple[int, int], tuple[float, float]] = {}
         self._arr: np.ndarray | None = None
+        # evidence=True: the points by cell key (ascending), their pass counts
+        self._keys = np.zeros(0, dtype=np.int64)
+        self._xy = np.zeros((0, 2))
+        self._count = np.zeros(0, dtype=np.int64)
+        self._first = np.zeros(0, dtype=np.int64)  # the scan that first saw the cell
+        self._scans = 0
 
     def __len__(self) -> int:
-        return len(self._cells)
+        return len(self._keys) if self.evidence else len(self._cells)
 
     @property
     def points(self) -> np.ndarray:
+        """The remembered points, (n, 2)."""
+        if self.evidence:
+            return self._xy
         if self._arr is None:
             self._arr = np.array(list(self._cells.values()), dtype=float).reshape(-1, 2)
         return self._arr
 
-    def update(self, scan: Scan) -> None:
+    def settled(self, scans: int) -> np.ndarray:
+        """``evidence=True``: the points remembered for at least ``scans`` scans."""
+        return self._xy[self._first <= self._scans - scans]
+
+    def update(self, scan: Scan, keep: np.ndarray | None = None) -> None:
+        """Forget what the rays of ``scan`` passed through, then remember its hits
+        (``evidence=True``: only the hits of rays ``keep`` selects, when given)."""
+        if self.evidence:
+            self._update_with_evidence(scan, keep)
+            return
         pts = self.points
         n = len(scan.distances)
         if len(pts):
@@ -210,6 +300,69 @@ class ObstacleMemory:
             self._cells[(math.floor(x / self.cell), math.floor(y / self.cell))] = (x, y)
         self._arr = None
 
+    def _update_with_evidence(self, scan: Scan, keep: np.ndarray | None) -> None:
+        pts = self._xy
+        n = len(scan.distances)
+        self._scans += 1
+        if len(pts):
+            rel = pts - scan.origin
+            ang = np.arctan2(rel[:, 1], rel[:, 0])
+            a0 = math.atan2(scan.directions[0, 1], scan.directions[0, 0])
+            k = np.round((ang - a0) / (2 * np.pi / n)).astype(int) % n
+            u = scan.directions[k]
+            along = (rel * u).sum(axis=1)
+            lateral = np.abs(rel[:, 0] * u[:, 1] - rel[:, 1] * u[:, 0])
+            reading = np.where(scan.hit, scan.distances, np.inf)[k]
+            # off the nearest ray by at most half the rays' spacing (or cell)
+            half = np.maximum(0.5 * self.cell, along * math.sin(math.pi / n))
+            passed = (
+                (along > 0)
+                & (along < scan.max_range)
+                & (lateral <= half)
+                & (reading > along + self.cell)
+            )
+            if passed.any():
+                idx = np.flatnonzero(passed)
+                idx = idx[~_grazing(pts, idx, u[idx], self.cell)]
+                self._count[idx] -= 1
+                alive = self._count > 0
+                if not alive.all():
+                    self._keys, self._xy = self._keys[alive], self._xy[alive]
+                    self._count, self._first = self._count[alive], self._first[alive]
+        if keep is not None:  # remember only the hits of the rays kept
+            d = np.where(np.asarray(keep, dtype=bool), scan.distances, np.inf)
+            scan = Scan(scan.origin, scan.directions, d, scan.max_range)
+        new = scan.points[scan.hit]
+        fill = filled_gaps(scan, self.cell, FILL_GAP)
+        if len(fill):  # hits last: in a cell with both, the hit is kept
+            new = np.vstack([fill, new])
+        if len(new) == 0:
+            return
+        keys = self._cell_keys(new)
+        # one point per cell: the last of this scan's
+        last = len(keys) - 1 - np.unique(keys[::-1], return_index=True)[1]
+        keys, new = keys[last], new[last]
+        at = np.searchsorted(self._keys, keys)
+        old = np.zeros(len(keys), dtype=bool)
+        if len(self._keys):
+            old = (at < len(self._keys)) & (self._keys[np.minimum(at, len(self._keys) - 1)] == keys)
+        o = at[old]
+        self._xy[o] = new[old]
+        self._count[o] = np.minimum(self._count[o] + 1, PASSES_TO_FORGET)
+        fresh = ~old
+        if fresh.any():
+            ins = at[fresh]
+            self._keys = np.insert(self._keys, ins, keys[fresh])
+            self._xy = np.insert(self._xy, ins, new[fresh], axis=0)
+            self._count = np.insert(self._count, ins, PASSES_TO_FORGET)
+            self._first = np.insert(self._first, ins, self._scans)
+
+    def _cell_keys(self, xy: np.ndarray) -> np.ndarray:
+        """One integer per memory cell (row-major; worlds up to 1e7 cells a side)."""
+        i = np.floor(xy[:, 0] / self.cell).astype(np.int64)
+        j = np.floor(xy[:, 1] / self.cell).astype(np.int64)
+        return (i + _KEY_OFFSET) * _KEY_SPAN + (j + _KEY_OFFSET)
+
     def groups(self, link: float = 0.3) -> np.ndarray:
         """Obstacle id per remembered point: connected components at distance ``link``.
 
@@ -220,8 +373,69 @@ class ObstacleMemory:
         pts = self.points
         if len(pts) == 0:
             return np.zeros(0, dtype=np.int64)
-        i, j = _linked_pairs(pts, link)
-        return _component_labels(len(pts), i, j)
+        if not link > 0:
+            i, j = _linked_pairs(pts, link)
+            return _component_labels(len(pts), i, j)
+        return _grid_components(pts, float(link))
+
+
+@njit(cache=True)
+def _grid_components(pts, link):
+    """Connected components of ``pts`` linked at squared distance ``<= link**2``,
+    numbered in the order of their lowest point index: what
+    :func:`_linked_pairs` and :func:`_component_labels` give (their reference),
+    with a hash of ``link``-wide cells (a point's links are in the 3 x 3 cells
+    round its own) and a union-find whose roots are the lowest indices."""
+    n = pts.shape[0]
+    cx = np.empty(n, dtype=np.int64)
+    cy = np.empty(n, dtype=np.int64)
+    x0 = pts[:, 0].min()
+    y0 = pts[:, 1].min()
+    for p in range(n):
+        cx[p] = math.floor((pts[p, 0] - x0) / link)
+        cy[p] = math.floor((pts[p, 1] - y0) / link)
+    span = cy.max() + 3
+    key = (cx + 1) * span + (cy + 1)
+    order = np.argsort(key, kind="mergesort")
+    sk = key[order]
+    parent = np.arange(n)
+    L2 = link * link
+    for p in range(n):
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                k = (cx[p] + 1 + di) * span + (cy[p] + 1 + dj)
+                a = np.searchsorted(sk, k)
+                while a < n and sk[a] == k:
+                    q = order[a]
+                    a += 1
+                    if q <= p:
+                        continue
+                    dx = pts[p, 0] - pts[q, 0]
+                    dy = pts[p, 1] - pts[q, 1]
+                    if dx * dx + dy * dy <= L2:
+                        rp = p
+                        while parent[rp] != rp:
+                            rp = parent[rp]
+                        rq = q
+                        while parent[rq] != rq:
+                            rq = parent[rq]
+                        if rp < rq:
+                            parent[rq] = rp
+                        elif rq < rp:
+                            parent[rp] = rq
+    labels = np.empty(n, dtype=np.int64)
+    m = 0
+    for p in range(n):  # a root is its component's lowest index: number them in order
+        r = p
+        while parent[r] != r:
+            r = parent[r]
+        parent[p] = r
+        if r == p:
+            labels[p] = m
+            m += 1
+        else:
+            labels[p] = labels[r]
+    return labels
 
 
 def _linked_pairs(pts: np.ndarray, link: float) -> tuple[np.ndarray, np.ndarray]:

@@ -63,6 +63,9 @@ class PlanResult:
     plan_time_ms: float
     wall_follows: int = 0
     direction: str = "forward"
+    #: Replanning: the robot should not drive on (``reason`` says why: the goal is
+    #: ``unreachable``, the wall round it was lapped, the robot ``stalled``).
+    ends_episode: bool = False
 
     @property
     def path_length(self) -> float:

@@ -25,10 +25,27 @@ safe and brings it closer to the target than at any earlier stop; back at an
 earlier stop it keeps that stop's direction, and it never leaves again near an
 earlier leave point. While the APF is stuck further ahead, the plan leads to
 that point first.
+
+With rules ``"ours"`` in partially known and unknown worlds the escape is
+instead the way to the goal on the map seen so far
+(:class:`~apf_mujoco.planning.seen_map.SeenMapEscape`): as soon as the APF
+stops anywhere on that map (or the robot stalls) the robot takes the way,
+kept while it stays clear, and hands back to the APF where the way is one
+straight line to the goal; rules (a)-(d) drive only where the grid of that map
+finds no way. ``--rules paper`` keeps rules (a)-(d) alone.
+
+Two guards end an episode early (:data:`ENDS_EPISODE`, whatever the rules): a
+robot that stays within ``tuning.stalled_radius`` of one point for
+``tuning.stalled_after_s``, escapes notwithstanding, has ``stalled``; and with
+rules ``"ours"`` a goal the static map cuts off (partial worlds, and replanned
+known ones) -- or the map seen so far, for ``tuning.unreachable_after_s`` --
+is ``unreachable``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import time
 from collections import deque
 from dataclasses import dataclass
@@ -37,10 +54,12 @@ import numpy as np
 
 from apf_mujoco.planning.apf import ApfOutcome, apf_point_sequence, default_step_budget
 from apf_mujoco.planning.escape import Escape, EscapeState, follow_escape
-from apf_mujoco.planning.perception import ObstacleMemory, Scan, scan_obstacles
+from apf_mujoco.planning.moving_obstacles import MIN_HITS, MovingObstacles, evasion
+from apf_mujoco.planning.perception import ObstacleMemory, Scan, _grid_components, scan_obstacles
 from apf_mujoco.planning.planners import PlannerError, PlanResult, finite_point
 from apf_mujoco.planning.regression_search import regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
+from apf_mujoco.planning.seen_map import SeenMapEscape, standing_still
 from apf_mujoco.planning.tendency import MovingTendency
 from apf_mujoco.planning.wall_following import (
     WallFollowResult,
@@ -49,9 +68,16 @@ from apf_mujoco.planning.wall_following import (
     follow_wall_sensed,
     shorter_side,
 )
-from apf_mujoco.planning.world import WorldView
+from apf_mujoco.planning.world import WorldView, merge_for, static_map
 
 REPLANNERS = ("apf", "improved-apf", "improved-apf-rs")
+
+#: Rules "ours": with a moving obstacle this close (m) and no way, the robot waits.
+MOVER_WAIT_REACH = 3.0
+
+#: The reasons of the plans that end a replanning episode at once
+#: (:attr:`PlanResult.ends_episode`: the robot does not drive on).
+ENDS_EPISODE = frozenset({"stalled", "unreachable", "wall_lap"})
 
 
 @dataclass(frozen=True)
@@ -89,7 +115,12 @@ class Replanner:
         self.tuning = scenario.tuning if tuning is None else tuning
         self.knowledge = case.knowledge
         self.static_view = WorldView.for_case(scenario, case)
-        self.memory = ObstacleMemory() if case.knowledge == "unknown" else None
+        ours = self.tuning.rules == "ours" and planner != "apf"
+        self.memory = (
+            ObstacleMemory(evidence=ours and self.tuning.enabled("seen_map_escape"))
+            if case.knowledge == "unknown"
+            else None
+        )
         self.rng = np.random.default_rng(seed)
         self.escape = EscapeState(self.params, self.tuning)
         self.wall: WallMode | None = None
@@ -97,6 +128,30 @@ class Replanner:
         #: The robot's latest five moves (rule (c) of Section 3.3).
         self.moves = MovingTendency(self.params.step)
         self.last_view: WorldView = self.static_view
+        #: Rules "ours" in sensed worlds: the escape on the map seen so far.
+        self.seen = (
+            SeenMapEscape(self.params, self.tuning)
+            if ours and self.knowledge != "known" and self.tuning.enabled("seen_map_escape")
+            else None
+        )
+        #: Rules "ours", sensed worlds: the moving obstacles seen, and their sweep.
+        self.movers = (
+            MovingObstacles(scenario.world_size)
+            if self.seen is not None and self.tuning.enabled("moving_prediction")
+            else None
+        )
+        #: The points (and groups) of the view without the moving obstacles' sweep,
+        #: and where an evasion heads.
+        self._unswept: tuple[np.ndarray, np.ndarray] = (np.zeros((0, 2)), np.zeros(0, np.int64))
+        self._evading: np.ndarray | None = None
+        #: Rules "ours", a static target: whether the static map cuts it off (checked once).
+        self._check_static_map = ours and case.target_motion is None and case.knowledge != "unknown"
+        #: Following walls: the angle turned round the target so far, and its last bearing.
+        self._lap = [0.0, 0.0]
+        #: Plans in a row that were the robot's position alone.
+        self._standing_plans = 0
+        #: Where and when the robot last moved ``tuning.stalled_radius`` away.
+        self._anchor: tuple[float, np.ndarray] | None = None
 
     @property
     def rules_used(self) -> list[str]:
@@ -116,28 +171,83 @@ class Replanner:
                 gap = self.static_view.clearances(pts) + self.static_view.robot_radius
                 unexplained = gap > self.tuning.partial_map_tolerance
                 pts, groups = pts[unexplained], groups[unexplained]
-            return self.static_view.with_points(pts, np.unique(groups, return_inverse=True)[1])
+            groups = np.unique(groups, return_inverse=True)[1]
+            if self.movers is not None:  # every unexplained hit moves
+                self._unswept = (pts, groups)
+                pts, groups = self._with_sweep(pts, groups, self.movers.update(pts, t))
+            return self.static_view.with_points(pts, groups)
         assert self.memory is not None
-        self.memory.update(scan)
-        return self.static_view.with_points(self.memory.points, self.memory.groups())
+        if self.movers is None:
+            self.memory.update(scan)
+            return self.static_view.with_points(self.memory.points, self.memory.groups())
+        moving = self.movers.moving_hits(scan, t)
+        rays = np.flatnonzero(scan.hit)
+        keep = np.ones(len(scan.distances), dtype=bool)
+        keep[rays[moving]] = False
+        self.memory.update(scan, keep)  # the moving hits are not remembered ...
+        now = scan.points[rays[moving]]  # ... but seen now, and predicted
+        pts = np.vstack([self.memory.points, now])
+        groups = np.concatenate([self.memory.groups(), np.zeros(len(now), dtype=np.int64)])
+        if len(now):
+            groups[len(self.memory) :] = groups[: len(self.memory)].max(initial=-1) + 1
+        self._unswept = (pts, groups)
+        pts, groups = self._with_sweep(pts, groups, self.movers.update(now, t, MIN_HITS))
+        return self.static_view.with_points(pts, groups)
+
+    @staticmethod
+    def _with_sweep(pts: np.ndarray, groups: np.ndarray, sweep: np.ndarray):
+        """``pts`` and ``groups`` plus the moving obstacles' ``sweep`` (new obstacle ids)."""
+        if len(sweep) == 0:
+            return pts, groups
+        extra = _grid_components(sweep, 0.3) + (int(groups.max()) + 1 if len(groups) else 0)
+        return np.vstack([pts, sweep]), np.concatenate([groups, extra])
 
     # ------------------------------------------------------------------ plan
     def update(self, t: float, q, target, scan: Scan | None = None) -> PlanResult:
-        """A new plan from ``q`` to ``target`` (both (x, y)) at time ``t``."""
+        """A new plan from ``q`` to ``target`` (both (x, y)) at time ``t``.
+
+        A plan that ends the episode has :attr:`PlanResult.ends_episode` set
+        (:data:`ENDS_EPISODE`); so has the plan after ``tuning.stall_steps``
+        plans in a row that were the robot's position alone (no way to drive)."""
         t0 = time.perf_counter()
         here = finite_point("robot position", q)
         g = finite_point("target", target)
+        res = self._update(t0, t, here, g, scan)
+        if res.ends_episode or res.reason == "waiting" or not standing_still(res.path, here):
+            self._standing_plans = 0
+            return res
+        self._standing_plans += 1
+        if self._standing_plans >= self.tuning.stall_steps:
+            return self._end(t0, "stalled", here, self.last_view)
+        return res
+
+    def _update(self, t0: float, t: float, here, g, scan: Scan | None) -> PlanResult:
         self.moves.record(here)
         view = self.view(t, scan)
         self.last_view = view
         dist = float(np.hypot(*(g - here)))
         stalled = self._stalled(dist)
+        if self._standing(t, here):
+            return self._end(t0, "stalled", here, view)
+        if self._check_static_map:
+            self._check_static_map = False
+            known = static_map(self.scenario)
+            inside = min(known.clearance(here), known.clearance(g)) > 1e-6
+            if inside and not known.connected(here, g, merge=merge_for(self.tuning.rules)):
+                return self._end(t0, "unreachable", here, view)
+        if self.seen is not None:
+            res = self._update_seen(t0, t, view, here, g, dist, stalled)
+            if res is not None:
+                return res
         if self.wall is None:
             ahead = self._apf(view, here, g)
             if self.planner == "apf" or not (self._stuck_here(ahead, here) or stalled):
                 return self._result(t0, ahead.points, ahead.success, ahead.reason, view)
             self.wall = self._enter_wall(view, here, g, dist, scan)
             self.progress.clear()
+            self._lap = [0.0, math.atan2(here[1] - g[1], here[0] - g[0])]
+        if self._lapped(here, g):
+            return self._end(t0, "wall_lap", here, view)
         wf = self._follow(view, here, g)
         if not wf.left:
             pts = np.vstack([here[None], wf.points])
@@ -149,6 +259,73 @@ class Replanner:
         rest = self._apf(view, leave, g)
         pts = np.vstack([here[None], wf.points, rest.points[1:]])
         return self._result(t0, pts, rest.success, rest.reason, view)
+
+    def _update_seen(
+        self, t0: float, t: float, view: WorldView, here, g, dist: float, stalled: bool
+    ) -> PlanResult | None:
+        """Rules "ours", sensed worlds: the APF while it reaches the goal on the
+        map seen so far, else the way on that map (:mod:`~apf_mujoco.planning.seen_map`);
+        ``None`` where that map's grid finds no way (rules (a)-(d) drive)."""
+        seen = self.seen
+        assert seen is not None
+        if not seen.active:
+            ahead = self._apf(view, here, g)
+            if ahead.success and not stalled:
+                return self._result(t0, ahead.points, True, "", view)
+            esc = self.escape.begin(here, dist, view.clearance(here))
+            self.escape.chose(esc, 0, "seen")
+            seen.begin()
+            self.progress.clear()
+        elif stalled:  # on the way, but not getting on: make it anew from here
+            seen.way = None
+            self.progress.clear()
+        movers_near = self.movers is not None and self.movers.near(here, t, MOVER_WAIT_REACH)
+        if movers_near and view.clearance(here) < self.tuning.min_wall_offset:
+            # in a moving obstacle's sweep: out of it first
+            unswept = self.static_view.with_points(*self._unswept)
+            out = evasion(view, unswept, here, self.params.step, self._evading)
+            if out is not None:
+                seen.way = None
+                self._evading = out[-1]
+                return self._result(t0, out, False, "evading", view)
+        self._evading = None
+        way = seen.way_from(view, here, g)
+        if way is None and movers_near:  # a moving obstacle closes the way: let it pass
+            return self._result(t0, here[None], False, "waiting", view)
+        if way is None:
+            waited = seen.no_way(t)
+            if waited >= self.tuning.unreachable_after_s and seen.cut_off(view, here, g):
+                return self._end(t0, "unreachable", here, view)
+            return None
+        seen.found_way()
+        self.wall = None  # rules (a)-(d) drove while there was no way
+        if seen.may_leave(view, way, g, self.escape.avoid):
+            seen.end()
+            self.escape.left_at(here)
+            ahead = self._apf(view, here, g)
+            return self._result(t0, ahead.points, ahead.success, ahead.reason, view)
+        return self._result(t0, way, True, "", view)
+
+    def _lapped(self, here: np.ndarray, g: np.ndarray) -> bool:
+        """Whether the robot, following walls since it last left one, has gone
+        once round the (static) target: the wall it follows encloses the goal,
+        and there was no leave point (Bug1's test of an unreachable goal)."""
+        if self.case.target_motion is not None:
+            return False
+        a = math.atan2(here[1] - g[1], here[0] - g[0])
+        turn = (a - self._lap[1] + math.pi) % (2.0 * math.pi) - math.pi
+        self._lap = [self._lap[0] + turn, a]
+        return abs(self._lap[0]) >= 2.0 * math.pi
+
+    def _standing(self, t: float, here: np.ndarray) -> bool:
+        """Whether the robot has stayed within ``tuning.stalled_radius`` of one
+        point for ``tuning.stalled_after_s`` (its escapes notwithstanding)."""
+        if self._anchor is None or float(np.hypot(*(here - self._anchor[1]))) > (
+            self.tuning.stalled_radius
+        ):
+            self._anchor = (t, here.copy())
+            return False
+        return t - self._anchor[0] >= self.tuning.stalled_after_s
 
     def _stalled(self, dist: float) -> bool:
         """No ``tuning.progress_min`` of progress over the last ``tuning.stall_steps``."""
@@ -210,6 +387,11 @@ class Replanner:
             return follow_wall_sensed(view, q, g, **kw)
 
         return follow_escape(wall.escape, follow)
+
+    def _end(self, t0: float, reason: str, here: np.ndarray, view: WorldView) -> PlanResult:
+        """The plan that ends the episode, for ``reason`` (:data:`ENDS_EPISODE`)."""
+        res = self._result(t0, here[None], False, reason, view)
+        return dataclasses.replace(res, ends_episode=True)
 
     def _result(self, t0, pts, success, reason, view) -> PlanResult:
         pts = np.ascontiguousarray(pts, dtype=float)

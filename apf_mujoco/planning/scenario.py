@@ -458,6 +458,16 @@ class Tuning:
     #: Partial worlds: a rangefinder hit farther than this (m) from every mapped
     #: obstacle is something the map does not explain (a moving obstacle).
     partial_map_tolerance: float = 0.05
+    #: A robot that stays within ``stalled_radius`` (m) of one point for
+    #: ``stalled_after_s`` simulated seconds, its escapes notwithstanding, has
+    #: stalled: the replanner ends the episode with reason ``stalled``.
+    stalled_after_s: float = 15.0
+    stalled_radius: float = 0.25
+    #: Rules "ours", sensed worlds (:mod:`apf_mujoco.planning.seen_map`): the way
+    #: on the map seen so far is made anew at least every this many control steps ...
+    seen_map_refresh_steps: int = 40
+    #: ... and a goal the seen map cuts off for this long (s) is unreachable.
+    unreachable_after_s: float = 3.0
 
     #: Step budget of one plan, in world perimeters.
     budget_perimeters: float = 25.0

@@ -346,6 +346,12 @@ def union_by_components(polys: Sequence[Polygon]) -> Polygon | MultiPolygon:
     return parts[0] if len(parts) == 1 else MultiPolygon(parts)
 
 
+def static_map(scenario: Scenario) -> WorldView:
+    """The view of the static obstacles and the border (what a partial world
+    knows; moving obstacles left out), cached per scenario."""
+    return _static_view(scenario, "partial")
+
+
 @lru_cache(maxsize=64)
 def _static_view(scenario: Scenario, knowledge: str) -> WorldView:
     return WorldView._build(scenario, knowledge, 0.0)

@@ -161,6 +161,40 @@ def limit_approach(v: np.ndarray, normals: np.ndarray, limits: np.ndarray) -> np
     return best
 
 
+#: Sensed clearance filter: points within this gap (m) of the robot disc count ...
+SENSED_FILTER_REACH = 0.3
+#: ... the nearest one per sector of this many round the robot.
+SENSED_FILTER_SECTORS = 8
+
+
+def sensed_clearances(
+    position: np.ndarray, points: np.ndarray, radius: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(gaps, normals)`` of the clearance filter for sensed ``points`` (the
+    rangefinder hits): the robot disc's gap to the nearest point in each of
+    :data:`SENSED_FILTER_SECTORS` sectors round it, within
+    :data:`SENSED_FILTER_REACH`, and the unit normals from those points to the
+    robot. A wall corner between two rays is then still held off by the hits on
+    either side of it."""
+    p = np.asarray(position, dtype=float).reshape(2)
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    rel = p - pts
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    near = (d - radius <= SENSED_FILTER_REACH) & (d > 1e-9)
+    if not near.any():
+        return np.zeros(0), np.zeros((0, 2))
+    rel, d = rel[near], d[near]
+    sector = (
+        np.floor((np.arctan2(-rel[:, 1], -rel[:, 0]) + np.pi) / (2 * np.pi) * SENSED_FILTER_SECTORS)
+        .astype(np.int64)
+        .clip(0, SENSED_FILTER_SECTORS - 1)
+    )
+    order = np.lexsort((d, sector))
+    first = np.concatenate([[True], sector[order][1:] != sector[order][:-1]])
+    keep = order[first]
+    return d[keep] - radius, rel[keep] / d[keep, None]
+
+
 def simplify_path(
     path: np.ndarray | list[list[float]],
     segment_clearance,

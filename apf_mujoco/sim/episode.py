@@ -11,7 +11,11 @@ and tracks the planned path with :class:`~apf_mujoco.sim.controller.PathTracker`
   to where their motions say (:meth:`Scene.step` with ``animate=True``), and the episode
   ends at once if the robot touches any geom (``reason="collision"``) or its centre is
   within ``goal_tol`` of the current target position (success);
-* at ``case.time_limit`` simulated seconds the episode ends with ``reason="timeout"``.
+* at ``case.time_limit`` simulated seconds the episode ends with ``reason="timeout"``;
+* a replanning episode ends as soon as a replan says the robot should not drive on
+  (:attr:`~apf_mujoco.planning.planners.PlanResult.ends_episode`), with its reason:
+  ``stalled``, ``unreachable`` or ``wall_lap``
+  (:data:`apf_mujoco.planning.replanning.ENDS_EPISODE`).
 
 Two safeguards sit between the plan and the drives (both on by default):
 
@@ -61,7 +65,12 @@ import numpy as np
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.perception import Scan
 from apf_mujoco.planning.scenario import Case, Scenario
-from apf_mujoco.sim.controller import PathTracker, polyline_distance, simplify_path
+from apf_mujoco.sim.controller import (
+    PathTracker,
+    polyline_distance,
+    sensed_clearances,
+    simplify_path,
+)
 from apf_mujoco.sim.scene import Scene, build_scene
 
 if TYPE_CHECKING:
@@ -72,6 +81,7 @@ __all__ = [
     "EpisodeContext",
     "EpisodeResult",
     "TrackingControl",
+    "goal_winding_deg",
     "known_obstacle_rows",
     "needs_replanning",
     "run_episode",
@@ -128,7 +138,8 @@ class EpisodeResult:
     path_length: float
     plan_time_ms: float
     sim_time_s: float
-    #: "" on success; else the planner's reason, "collision" or "timeout".
+    #: "" on success; else the planner's reason, "collision" or "timeout" (replanning:
+    #: also "stalled", "unreachable", "wall_lap").
     reason: str
     #: Driven path: the robot position at every control step, [x, y] each.
     path: list[list[float]]
@@ -151,8 +162,12 @@ class EpisodeResult:
     rangefinder_log: list[list[float]] | None = None
     #: Replanning runs: the planning time of every control step (ms).
     replan_times_ms: list[float] = field(default_factory=list)
-    #: Replanning runs: the wall-following rule chosen at each stop ("shorter", "a"-"d").
+    #: Replanning runs: the wall-following rule chosen at each stop ("shorter",
+    #: "a"-"d", "seen": the way on the map seen so far).
     wall_rules: list[str] = field(default_factory=list)
+    #: How far (degrees) the driven path went round the case's goal, net: a lap
+    #: of a wall that encloses it shows as 360 (reason ``wall_lap``).
+    goal_winding_deg: float = 0.0
 
     def to_json_dict(self) -> dict[str, Any]:
         """JSON-ready dict: the SCENARIO.md fields first, then the extras.
@@ -181,6 +196,7 @@ class EpisodeResult:
             "wall_time_s": _json_float(self.wall_time_s),
             "n_plans": self.n_plans,
             "wall_rules": list(self.wall_rules),
+            "goal_winding_deg": float(self.goal_winding_deg),
         }
         if self.replan_times_ms:
             t = np.asarray(self.replan_times_ms)
@@ -189,6 +205,16 @@ class EpisodeResult:
         if self.rangefinder_log is not None:
             out["rangefinder_log"] = [[_json_float(v) for v in row] for row in self.rangefinder_log]
         return out
+
+
+def goal_winding_deg(path: np.ndarray, goal: Any) -> float:
+    """The net angle (degrees, >= 0) the polyline ``path`` turns round ``goal``."""
+    rel = np.asarray(path, dtype=float).reshape(-1, 2) - np.asarray(goal, dtype=float)
+    if len(rel) < 2:
+        return 0.0
+    a = np.arctan2(rel[:, 1], rel[:, 0])
+    turn = (np.diff(a) + np.pi) % (2.0 * np.pi) - np.pi
+    return abs(math.degrees(float(turn.sum())))
 
 
 def _drive_path(plan_path: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -407,6 +433,7 @@ class TrackingControl:
         rows: np.ndarray,
         cut_loops: bool = True,
         start: np.ndarray | None = None,
+        sensed_filter: bool = True,
     ) -> None:
         planned = np.asarray(path, dtype=float).reshape(-1, 2)
         first = np.array(case.start if start is None else start, dtype=float)
@@ -423,6 +450,9 @@ class TrackingControl:
         )
         self.governed = governed
         self.rows = np.asarray(rows, dtype=int)
+        #: Governed without a map (unknown worlds): the clearance filter holds the
+        #: robot off the rangefinder hits instead (:func:`sensed_clearances`).
+        self.sensed_filter = sensed_filter
 
     def follow(self, path: np.ndarray, position: np.ndarray) -> None:
         """Track ``path`` from now on, starting at the robot's ``position``."""
@@ -447,7 +477,10 @@ class TrackingControl:
             gaps, normals = obstacle_gaps(position)
             clearances = (gaps[self.rows], normals[self.rows])
         if self.governed:
-            return self.tracker.command(position, hits(), radius, clearances=clearances)
+            seen = hits()
+            if clearances is None and self.sensed_filter:  # no map: the filter on the hits
+                clearances = sensed_clearances(position, seen, radius)
+            return self.tracker.command(position, seen, radius, clearances=clearances)
         return self.tracker.command(position, clearances=clearances)
 
 
@@ -501,6 +534,7 @@ class _ClosedLoop:
                 else np.zeros(0, dtype=int)
             ),
             cut_loops=cut_loops,
+            sensed_filter=clearance_filter,
         )
         self.tracker = self.control.tracker
         vmax_obstacles = max((m.motion.speed for m in scenario.moving_obstacles), default=0.0)
@@ -542,10 +576,12 @@ class _ClosedLoop:
         return motion.position_at(t) if motion is not None else self.case.goal
 
     def run(self) -> None:
-        """Drive until the target is reached, the robot touches something or time is up."""
+        """Drive until the target is reached, the robot touches something or time is up,
+        or a replan ends the episode (:attr:`PlanResult.ends_episode`)."""
         if self.observer is not None:
             self.observer(self.scene, self.plan)
-        while not self.success and not self.collided:
+        self._check_ended(self.plan)
+        while not self.success and not self.collided and not self.reason:
             if self.steps >= self.max_steps:
                 self.reason = "timeout"
                 break
@@ -557,6 +593,8 @@ class _ClosedLoop:
         pos = scene.robot_xy()
         if self.hook is not None:
             self._consult_hook(self.hook, pos)
+            if self.reason:  # the replan ended the episode
+                return
         if self.rf_log is not None:
             self.rf_log.append(scene.rangefinder_distances().tolist())
         cmd = self.control.command(
@@ -589,9 +627,18 @@ class _ClosedLoop:
             self.plan = new
             self.plan_time_ms += float(new.plan_time_ms)
             self.n_plans += 1
+            if self._check_ended(new):
+                return
             new = new.path
         self.control.follow(new, pos)
         self.followed.append((len(self.driven) - 1, self.tracker.path))
+
+    def _check_ended(self, plan: PlanResult) -> bool:
+        """Whether ``plan`` ends the episode (:attr:`PlanResult.ends_episode`); sets the reason."""
+        if getattr(plan, "ends_episode", False) and not plan.success:
+            self.reason = plan.reason or "stalled"
+            return True
+        return False
 
     def _physics_steps(self, *, dense: bool) -> None:
         """One control period of physics; stops early on contact or at the target.
@@ -652,6 +699,7 @@ class _ClosedLoop:
             rangefinder_log=self.rf_log,
             replan_times_ms=replan_hook.times_ms if replan_hook is not None else [],
             wall_rules=list(replan_hook.replanner.rules_used) if replan_hook is not None else [],
+            goal_winding_deg=goal_winding_deg(np.asarray(self.driven), self.case.goal),
         )
 
 
