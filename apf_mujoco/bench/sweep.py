@@ -549,8 +549,9 @@ def _run_case_record(scn: Any, case: Any, planner: str, seed: int) -> dict[str, 
     }
 
 
-#: ``stood_still_s``: the robot stands while it stays within this (m) of where it ended.
-STANDING_RADIUS = 0.25
+#: ``stood_still_s``: the robot stands while it stays within this (m) of where it
+#: ended (the replanner's own radius of a stall).
+STANDING_RADIUS = Tuning().stalled_radius
 
 
 def _stood_still_s(ep: Any) -> float:

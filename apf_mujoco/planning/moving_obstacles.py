@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.perception import Scan, _grid_components, segment_runs
+from apf_mujoco.planning.perception import GRAZING_DEG, Scan, _grid_components, segment_runs
 from apf_mujoco.planning.world import WorldView
 
 __all__ = ["MovingObstacles", "Track", "evasion"]
@@ -43,7 +43,7 @@ HISTORY = 6
 LAG = 3
 PASS_LATERAL = 0.03
 PASS_BEYOND = 0.2
-SIN_GRAZING = math.sin(math.radians(25.0))
+SIN_GRAZING = math.sin(math.radians(GRAZING_DEG))
 #: Only hits this close (m) are checked for motion.
 WATCH = 2.0
 #: Moving hits closer than this (m) are one obstacle, of at least MIN_HITS hits.

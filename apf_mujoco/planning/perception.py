@@ -254,8 +254,6 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._count = np.zeros(0, dtype=np.int64)
-        self._first = np.zeros(0, dtype=np.int64)  # the scan that first saw the cell
-        self._scans = 0
 
     def __len__(self) -> int:
         return len(self._keys) if self.evidence else len(self._cells)
@@ -268,10 +266,6 @@ class ObstacleMemory:
         if self._arr is None:
             self._arr = np.array(list(self._cells.values()), dtype=float).reshape(-1, 2)
         return self._arr
-
-    def settled(self, scans: int) -> np.ndarray:
-        """``evidence=True``: the points remembered for at least ``scans`` scans."""
-        return self._xy[self._first <= self._scans - scans]
 
     def update(self, scan: Scan, keep: np.ndarray | None = None) -> None:
         """Forget what the rays of ``scan`` passed through, then remember its hits
@@ -303,7 +297,6 @@ class ObstacleMemory:
     def _update_with_evidence(self, scan: Scan, keep: np.ndarray | None) -> None:
         pts = self._xy
         n = len(scan.distances)
-        self._scans += 1
         if len(pts):
             rel = pts - scan.origin
             ang = np.arctan2(rel[:, 1], rel[:, 0])
@@ -328,7 +321,7 @@ class ObstacleMemory:
                 alive = self._count > 0
                 if not alive.all():
                     self._keys, self._xy = self._keys[alive], self._xy[alive]
-                    self._count, self._first = self._count[alive], self._first[alive]
+                    self._count = self._count[alive]
         if keep is not None:  # remember only the hits of the rays kept
             d = np.where(np.asarray(keep, dtype=bool), scan.distances, np.inf)
             scan = Scan(scan.origin, scan.directions, d, scan.max_range)
@@ -355,7 +348,6 @@ class ObstacleMemory:
             self._keys = np.insert(self._keys, ins, keys[fresh])
             self._xy = np.insert(self._xy, ins, new[fresh], axis=0)
             self._count = np.insert(self._count, ins, PASSES_TO_FORGET)
-            self._first = np.insert(self._first, ins, self._scans)
 
     def _cell_keys(self, xy: np.ndarray) -> np.ndarray:
         """One integer per memory cell (row-major; worlds up to 1e7 cells a side)."""

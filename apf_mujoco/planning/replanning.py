@@ -34,12 +34,14 @@ kept while it stays clear, and hands back to the APF where the way is one
 straight line to the goal; rules (a)-(d) drive only where the grid of that map
 finds no way. ``--rules paper`` keeps rules (a)-(d) alone.
 
-Two guards end an episode early (:data:`ENDS_EPISODE`, whatever the rules): a
-robot that stays within ``tuning.stalled_radius`` of one point for
-``tuning.stalled_after_s``, escapes notwithstanding, has ``stalled``; and with
-rules ``"ours"`` a goal the static map cuts off (partial worlds, and replanned
-known ones) -- or the map seen so far, for ``tuning.unreachable_after_s`` --
-is ``unreachable``.
+Three guards end an episode early (:data:`ENDS_EPISODE`): a robot that stays
+within ``tuning.stalled_radius`` of one point for ``tuning.stalled_after_s``,
+escapes notwithstanding (or gets ``tuning.stall_steps`` plans in a row that are
+its own position alone), has ``stalled``; one that follows walls once round
+the target without leaving them has made a ``wall_lap`` (both rule sets); and
+with rules ``"ours"`` a goal the static map cuts off (partial worlds, and
+replanned known ones) -- or the map seen so far, for
+``tuning.unreachable_after_s`` -- is ``unreachable``.
 """
 
 from __future__ import annotations
@@ -390,6 +392,7 @@ class Replanner:
 
     def _end(self, t0: float, reason: str, here: np.ndarray, view: WorldView) -> PlanResult:
         """The plan that ends the episode, for ``reason`` (:data:`ENDS_EPISODE`)."""
+        assert reason in ENDS_EPISODE, reason
         res = self._result(t0, here[None], False, reason, view)
         return dataclasses.replace(res, ends_episode=True)
 

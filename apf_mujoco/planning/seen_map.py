@@ -47,7 +47,7 @@ from apf_mujoco.planning.geodesic import geodesic_way
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.world import WorldView
 
-__all__ = ["SeenMapEscape", "SeenWay", "seen_map_way"]
+__all__ = ["SeenMapEscape", "SeenWay", "standing_still"]
 
 
 @dataclass(frozen=True)
@@ -61,14 +61,6 @@ class SeenWay:
     floor: np.ndarray
     goal: np.ndarray
     made_at: int
-
-
-def seen_map_way(
-    view: WorldView, q: np.ndarray, goal: np.ndarray, params: Params, tuning: Tuning
-) -> np.ndarray | None:
-    """The geodesic from ``q`` to ``goal`` on ``view`` (shapes and sensed points),
-    unseen space free; ``None`` when the grid does not connect them."""
-    return geodesic_way(view, q, goal, params, tuning)
 
 
 def _projection(points: np.ndarray, q: np.ndarray) -> tuple[int, float]:
@@ -114,7 +106,8 @@ class SeenMapEscape:
         kept = self._kept(view, q, goal)
         if kept is not None:
             return kept
-        pts = seen_map_way(view, q, goal, self.params, self.tuning)
+        # the geodesic on the view's shapes and sensed points, unseen space free
+        pts = geodesic_way(view, q, goal, self.params, self.tuning)
         self.ways_made += 1
         if pts is None or len(pts) < 2:
             self.way = None
