@@ -21,8 +21,10 @@ level) and the targets, over every case (all are solvable by construction):
 * runs that ended at the time limit with the robot standing still (target 0)::
 
     python scripts/benchmark_unknown.py [--sizes 12 20] [--seeds 0:3] [--jobs 2]
+        [--runs ours paper movers]
 
-The JSON lines are kept in ``--out-dir`` (default: a temporary folder).
+It exits 0 when the rules ``ours`` runs (with and without movers) meet the
+targets. The JSON lines are kept in ``--out-dir`` (default: a temporary folder).
 """
 
 from __future__ import annotations
@@ -79,6 +81,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=300.0)
     ap.add_argument("--movers", type=int, default=2)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument(
+        "--runs",
+        nargs="+",
+        choices=("ours", "paper", "movers"),
+        default=["ours", "paper", "movers"],
+        help="which of the three runs to drive (default: all)",
+    )
     ap.add_argument("--out-dir", type=Path, default=None)
     args = ap.parse_args(argv)
     folder = args.out_dir or Path(tempfile.mkdtemp(prefix="apf-unknown-"))
@@ -91,11 +100,15 @@ def main(argv: list[str] | None = None) -> int:
         mode="run",
         time_limit=args.time_limit,
     )
-    runs = {
-        "ours": SweepConfig(rules="ours", **common),
-        "paper": SweepConfig(rules="paper", **common),
-        f"ours, {args.movers} movers": SweepConfig(rules="ours", movers=args.movers, **common),
+    every = {
+        "ours": ("ours", SweepConfig(rules="ours", **common)),
+        "paper": ("paper", SweepConfig(rules="paper", **common)),
+        "movers": (
+            f"ours, {args.movers} movers",
+            SweepConfig(rules="ours", movers=args.movers, **common),
+        ),
     }
+    runs = dict(every[k] for k in every if k in args.runs)
     print(f"# Unknown and partial worlds in MuJoCo ({machine()})\n")
     print(f"Sizes {args.sizes} m, seeds {args.seeds[0]}:{args.seeds[1]}, {args.cases} cases per")
     print(f"world, time limit {args.time_limit:g} s, 72 rays of 3 m; rows: {folder}\n")
@@ -124,12 +137,13 @@ def main(argv: list[str] | None = None) -> int:
             f"| {t['timeouts']} | {t['timeouts_standing']} |"
         )
     print("\nTargets: >= 95 % reached, median ratio <= 1.3, replanning <= 2 ms, none standing.")
-    ours = found["ours"]
-    met = (
-        ours["reached_pct"] >= 95.0
-        and ours["ratio_median"] <= 1.3
-        and ours["replan_ms_median"] <= 2.0
-        and ours["timeouts_standing"] == 0
+    met = all(
+        t["reached_pct"] >= 95.0
+        and t["ratio_median"] <= 1.3
+        and t["replan_ms_median"] <= 2.0
+        and t["timeouts_standing"] == 0
+        for name, t in found.items()
+        if name != "paper"
     )
     return 0 if met else 1
 

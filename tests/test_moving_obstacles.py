@@ -2,7 +2,10 @@
 walls, tracked, predicted, kept off -- without MuJoCo, then driven in it.
 
 Switched off (``moving_prediction``), the robot meets a cylinder crossing its
-way in the world families with movers; switched on, it lets it pass.
+way in the world families with movers; switched on, it lets it pass. Switched
+off (``moving_clearance``), the velocity commands hold a cylinder that comes at
+the robot as if it stood, and it runs the robot down; switched on, the robot
+gives way.
 """
 
 from __future__ import annotations
@@ -50,7 +53,11 @@ def test_a_crossing_cylinder_is_tracked_and_predicted():
         sweep = movers.update(scan.points[scan.hit], t)
     (track,) = movers.tracks
     speed = float(np.hypot(*track.velocity))
-    assert 0.15 < speed < 0.6 and track.velocity @ v / (speed * 0.4) > math.cos(0.5), track.velocity
+    # the least-squares slope of the centroids over VELOCITY_WINDOW_S
+    assert 0.3 < speed < 0.5 and track.velocity @ v / (speed * 0.4) > math.cos(0.3), track.velocity
+    rows = movers.seen_now(0.05 * 29)  # what the velocity commands give way to
+    assert rows.shape == (len(track.points), 5) and np.allclose(rows[:, 2:4], track.velocity)
+    assert len(movers.seen_now(0.05 * 30)) == 0  # not seen at a later time
     c_now = np.array([5.0, 4.5]) + v * 0.05 * 29
     front = c_now - np.array([0.25, 0.0])  # the side the robot sees
     ahead = front + track.velocity * mo.HORIZON_S
@@ -127,4 +134,22 @@ def test_prediction_is_what_keeps_the_robot_off_a_crossing_cylinder(
     on = run_episode(scn, c)
     assert on.success and not on.collided and on.contacts == [], on.reason
     off = run_episode(dataclasses.replace(scn, tuning=Tuning(without={"moving_prediction"})), c)
+    assert off.collided and any("moving_obstacle" in g for pair in off.contacts for g in pair)
+
+
+@pytest.mark.parametrize(
+    ("family", "size", "seed", "case"),
+    [("forest", 20.0, 2, 1), ("rooms", 20.0, 0, 0)],
+)
+def test_giving_way_is_what_keeps_the_robot_off_a_cylinder_that_comes_at_it(
+    family, size, seed, case
+):
+    """Unknown worlds where a patrolling cylinder comes at the robot faster than the
+    planner's way round its sweep takes it off: the velocity commands must hold
+    the approach *relative* to the cylinder (``moving_clearance``)."""
+    scn = family_scenario(family, size=size, seed=seed, n_cases=2, knowledge="unknown", movers=2)
+    c = scn.cases[case]
+    on = run_episode(scn, c)
+    assert on.success and not on.collided and on.contacts == [], on.reason
+    off = run_episode(dataclasses.replace(scn, tuning=Tuning(without={"moving_clearance"})), c)
     assert off.collided and any("moving_obstacle" in g for pair in off.contacts for g in pair)

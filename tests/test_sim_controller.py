@@ -15,6 +15,7 @@ from apf_mujoco.sim.controller import (
     PathTracker,
     approach_speed_limit,
     limit_approach,
+    moving_clearances,
     polyline_distance,
     simplify_path,
 )
@@ -167,6 +168,77 @@ def test_limit_approach_is_the_nearest_admissible_velocity():
         assert np.linalg.norm(x - v) <= np.linalg.norm(g[ok] - v, axis=1).min() + 1e-9
     v = np.array([0.3, -0.2])
     assert np.array_equal(limit_approach(v, np.array([[0.0, 1.0]]), np.array([0.5])), v)
+
+
+def test_limit_approach_with_obstacles_coming_closer():
+    # a negative limit (an obstacle closing in): the nearest velocity that backs off
+    x = limit_approach(np.array([0.0, 0.5]), np.array([[1.0, 0.0]]), np.array([-0.3]))
+    np.testing.assert_allclose(x, [0.3, 0.5])
+    # squeezed against a wall on the other side: nothing is admissible, the closing
+    # obstacle's limit is taken as 0 (no driving into the wall)
+    two = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    x = limit_approach(np.array([0.4, 0.5]), two, np.array([-0.3, 0.0]))
+    np.testing.assert_allclose(x, [0.0, 0.5])
+    # random negative limits: the nearest admissible velocity, or if there is none
+    # (a fine grid finds none), the nearest with the negative limits taken as 0
+    rng = np.random.default_rng(5)
+    g = np.stack(np.meshgrid(*[np.linspace(-2.5, 2.5, 201)] * 2), -1).reshape(-1, 2)
+    infeasible = 0
+    for _ in range(300):
+        k = int(rng.integers(1, 4))
+        ang = rng.uniform(0, 2 * np.pi, k)
+        normals = np.c_[np.cos(ang), np.sin(ang)]
+        limits = rng.uniform(-0.6, 0.5, k)
+        v = rng.uniform(-1.5, 1.5, 2)
+        x = limit_approach(v, normals, limits)
+        ok = np.all(-(g @ normals.T) <= limits + 1e-12, axis=1)
+        if np.all(-normals @ x <= limits + 1e-9):
+            if ok.any():
+                assert np.linalg.norm(x - v) <= np.linalg.norm(g[ok] - v, axis=1).min() + 1e-9
+        else:
+            infeasible += 1
+            assert not ok.any()
+            assert np.all(-normals @ x <= np.maximum(limits, 0.0) + 1e-9)
+    assert 0 < infeasible < 300
+
+
+def test_moving_clearances_nearest_hit_per_obstacle_and_closing_speed():
+    moving = np.array(
+        [
+            [2.3, 0.0, -0.5, 0.0, 0],  # obstacle 0, ahead, coming at 0.5 m/s
+            [2.0, 0.0, -0.5, 0.0, 0],  # ... its hit nearest the robot
+            [0.0, -1.0, 0.0, -0.4, 1],  # obstacle 1, below, moving away
+        ]
+    )
+    gaps, normals, closing = moving_clearances(np.zeros(2), moving, 0.2)
+    np.testing.assert_allclose(gaps, [1.8, 0.8])
+    np.testing.assert_allclose(normals, [[-1.0, 0.0], [0.0, 1.0]])
+    np.testing.assert_allclose(closing, [0.5, -0.4])
+    empty = moving_clearances(np.zeros(2), np.zeros((0, 5)), 0.2)
+    assert [len(a) for a in empty] == [0, 0, 0]
+
+
+@pytest.mark.parametrize("gives_way", [True, False])
+def test_clearance_filter_gives_way_to_a_moving_obstacle(gives_way):
+    # a robot parked at its goal; a cylinder (r 0.25) crosses its spot at 0.4 m/s
+    tracker = PathTracker([[0.0, 0.0], [0.0, 0.3]], 1.0, control_dt=CONTROL_DT)
+    p, radius, least = np.zeros(2), 0.2, np.inf
+    centre, vel, r_obs = np.array([-2.0, 0.3]), np.array([0.4, 0.0]), 0.25
+    for _ in range(160):
+        rel = p - centre
+        d = float(np.hypot(*rel))
+        hit = centre + r_obs * rel / d  # the rangefinders see its near side
+        row = np.array([[*hit, *vel, 0.0]])
+        gaps, normals, closing = moving_clearances(p, row, radius)
+        clear = (gaps, normals, closing) if gives_way else (gaps, normals)
+        c = tracker.command(p, clearances=clear)
+        p = p + c * CONTROL_DT
+        centre = centre + vel * CONTROL_DT
+        least = min(least, float(np.hypot(*(p - centre))) - radius - r_obs)
+    if gives_way:  # it backed off ahead of the cylinder, never touched
+        assert least > 0.0 and p[0] > 0.5
+    else:  # held as a standing obstacle, the robot waits to be hit
+        assert least < 0.0
 
 
 def test_clearance_filter_keeps_the_gap_in_front_of_a_wall():

@@ -227,7 +227,7 @@ class ApfPolicy:
 
     def _follow(self, plan: PlanResult, position: np.ndarray) -> None:
         assert self._control is not None
-        self._control.follow(plan.path, position)
+        self._control.follow(plan.path, position, plan.moving)
         self.plan = plan
         self.n_plans += 1
         if plan.ends_episode:  # stalled, unreachable, wall_lap: run_episode ends here

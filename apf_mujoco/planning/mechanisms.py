@@ -30,6 +30,7 @@ MECHANISMS: dict[str, str] = {
     "geodesic_escape": "rules ours, known map: escape along the way to the goal on the map",
     "seen_map_escape": "rules ours, sensed worlds: escape along the way on the map seen so far",
     "moving_prediction": "rules ours, sensed worlds: keep off where moving obstacles will be",
+    "moving_clearance": "rules ours, sensed worlds: velocity commands give way to moving obstacles",
     "walk_back": "rules ours: walk back along the APF run to where the way to the goal is shorter",
     "loop_erasure": "rules ours: erase loops of the APF points before RS",
 }

@@ -13,20 +13,26 @@ or closes the gap the robot was heading for. :class:`MovingObstacles` (rules
   passes close to the wall's points before its hit, and does not count);
 * **tracks**: the moving hits, grouped (:data:`LINK` m) into obstacles, are
   matched to the tracks of the previous steps by their centroids; a track's
-  velocity is the smoothed motion of its centroid;
+  velocity is the least-squares slope of its centroid over the last
+  :data:`VELOCITY_WINDOW_S` seconds;
 * **prediction**: each moving obstacle's hits, shifted along its velocity over
   the next :data:`HORIZON_S` seconds -- the region it sweeps -- and as far as
   it could go in any direction in :data:`TURN_S` (a patrol turns back) are
   added to the planner's view, so the way on the map seen so far goes round where it will
   be, and where that region closes the only way the robot waits
-  (:meth:`near`) or steps out of it (:func:`evasion`).
+  (:meth:`near`) or steps out of it (:func:`evasion`);
+* **giving way**: the hits seen now with their obstacle's velocity
+  (:meth:`seen_now`) go with the plan to the velocity commands, whose clearance
+  filter holds the robot's approach *relative* to each (``moving_clearance``,
+  :func:`apf_mujoco.sim.controller.moving_clearances`): a robot in a mover's
+  way moves aside instead of waiting to be hit.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -39,7 +45,10 @@ __all__ = ["MovingObstacles", "Track", "evasion"]
 #: Unknown worlds: a hit moves when a ray of one of the last HISTORY scans, at
 #: least LAG scans ago, passed within PASS_LATERAL (m) of it and went on for
 #: PASS_BEYOND (m), at more than GRAZING_DEG to the wall through the hit.
-HISTORY = 6
+#: HISTORY spans 0.6 s at 20 Hz: an obstacle coming straight at the robot at
+#: 0.4 m/s has come 0.24 m (> PASS_BEYOND) nearer in that time, so it is told
+#: from a wall (with 6 scans, 0.12 m: it was taken for a wall the robot waited at).
+HISTORY = 12
 LAG = 3
 PASS_LATERAL = 0.03
 PASS_BEYOND = 0.2
@@ -53,14 +62,21 @@ MIN_HITS = 2
 MATCH = 0.6
 #: ... forgotten when not seen for this long (s) ...
 FORGET_S = 1.0
-#: ... and its velocity smoothed with this weight of the newest estimate.
-SMOOTH = 0.4
+#: ... and its velocity the least-squares slope of its centroids over this window (s).
+VELOCITY_WINDOW_S = 0.6
 #: Prediction: how far ahead (s), in how many samples, and the least speed (m/s) that moves.
 HORIZON_S = 1.5
 SAMPLES = 7
 #: ... and how far (s, at its speed) it might go in any direction (it may turn).
-TURN_S = 1.0
+#: 1 s closed a maze corridor round a patrol for good (the robot waited and
+#: stepped aside until the time limit); 0.5 s leaves the way behind it open.
+TURN_S = 0.5
 MIN_SPEED = 0.05
+#: The sweep's sample times and the directions it could turn to.
+_TAUS = np.linspace(HORIZON_S / SAMPLES, HORIZON_S, SAMPLES)
+_TURNS = np.array(
+    [[math.cos(a), math.sin(a)] for a in np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)]
+)
 
 
 @dataclass
@@ -71,6 +87,25 @@ class Track:
     velocity: np.ndarray
     points: np.ndarray
     seen: float
+    #: The centroids of the last :data:`VELOCITY_WINDOW_S` seconds, (t, x, y) each.
+    past: deque[tuple[float, float, float]] = field(default_factory=lambda: deque(maxlen=64))
+
+    def observe(self, c: np.ndarray, pts: np.ndarray, t: float) -> None:
+        """Seen again at ``t`` with centroid ``c`` and hits ``pts``: the velocity is
+        the least-squares slope of the centroids of the last
+        :data:`VELOCITY_WINDOW_S` seconds (a difference of two scans' centroids
+        is mostly the noise of which rays hit)."""
+        self.past.append((t, float(c[0]), float(c[1])))
+        while self.past and self.past[0][0] < t - VELOCITY_WINDOW_S - 1e-9:
+            self.past.popleft()
+        if len(self.past) >= 3:
+            a = np.array(self.past)
+            n = len(a)  # the means, as ndarray.mean sums them (without its overhead)
+            dt = a[:, 0] - np.add.reduce(a[:, 0]) / n
+            den = float(dt @ dt)
+            if den > 1e-12:
+                self.velocity = (dt @ (a[:, 1:] - np.add.reduce(a[:, 1:], axis=0) / n)) / den
+        self.centroid, self.points, self.seen = c, pts, t
 
 
 class MovingObstacles:
@@ -128,13 +163,11 @@ class MovingObstacles:
                     default=None,
                 )
                 if best is not None and float(np.hypot(*(best.centroid - c))) <= MATCH:
-                    dt = t - best.seen
-                    if dt > 1e-9:  # the centroid's motion, smoothed
-                        v = (c - best.centroid) / dt
-                        best.velocity = (1.0 - SMOOTH) * best.velocity + SMOOTH * v
-                    best.centroid, best.points, best.seen = c, pts, t
+                    best.observe(c, pts, t)
                 else:
-                    self.tracks.append(Track(c, np.zeros(2), pts, t))
+                    k = Track(c, np.zeros(2), pts, t)
+                    k.observe(c, pts, t)
+                    self.tracks.append(k)
         return self.sweep(t)
 
     def sweep(self, t: float) -> np.ndarray:
@@ -148,13 +181,24 @@ class MovingObstacles:
             if speed < MIN_SPEED:
                 continue
             v = k.velocity * min(1.0, 2.0 / speed)  # no faster than 2 m/s
-            for tau in np.linspace(HORIZON_S / SAMPLES, HORIZON_S, SAMPLES):
-                out.append(k.points + v * tau)
+            out.append((k.points[None] + _TAUS[:, None, None] * v).reshape(-1, 2))
             # and wherever it could turn to within TURN_S (a patrol turns back)
             r = min(speed, 2.0) * TURN_S
-            for a in np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False):
-                out.append(k.points + r * np.array([math.cos(a), math.sin(a)]))
+            out.append((k.points[None] + r * _TURNS[:, None, :]).reshape(-1, 2))
         return np.vstack(out) if out else np.zeros((0, 2))
+
+    def seen_now(self, t: float) -> np.ndarray:
+        """The moving obstacles seen at ``t``, for the clearance filter of the
+        velocity commands: (K, 5) rows ``x, y, vx, vy, id`` -- each hit with its
+        obstacle's velocity and the obstacle's index."""
+        rows = [
+            np.column_stack(
+                [k.points, np.tile(k.velocity, (len(k.points), 1)), np.full(len(k.points), i)]
+            )
+            for i, k in enumerate(self.tracks)
+            if k.seen >= t - 1e-9 and len(k.points)
+        ]
+        return np.vstack(rows) if rows else np.zeros((0, 5))
 
     def near(self, q: np.ndarray, t: float, reach: float) -> bool:
         """Whether a moving obstacle seen at ``t`` is within ``reach`` of ``q``."""

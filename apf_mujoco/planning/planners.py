@@ -66,6 +66,10 @@ class PlanResult:
     #: Replanning: the robot should not drive on (``reason`` says why: the goal is
     #: ``unreachable``, the wall round it was lapped, the robot ``stalled``).
     ends_episode: bool = False
+    #: Replanning, rules "ours" in sensed worlds: the moving obstacles seen now,
+    #: (K, 5) rows ``x, y, vx, vy, id`` (:meth:`MovingObstacles.seen_now`), for the
+    #: velocity commands' clearance filter; ``None`` where nothing is tracked.
+    moving: np.ndarray | None = None
 
     @property
     def path_length(self) -> float:

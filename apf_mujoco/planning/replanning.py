@@ -46,11 +46,10 @@ replanned known ones) -- or the map seen so far, for
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -215,6 +214,8 @@ class Replanner:
         here = finite_point("robot position", q)
         g = finite_point("target", target)
         res = self._update(t0, t, here, g, scan)
+        if self.movers is not None and self.tuning.enabled("moving_clearance"):
+            res = replace(res, moving=self.movers.seen_now(t))
         if res.ends_episode or res.reason == "waiting" or not standing_still(res.path, here):
             self._standing_plans = 0
             return res
@@ -394,7 +395,7 @@ class Replanner:
         """The plan that ends the episode, for ``reason`` (:data:`ENDS_EPISODE`)."""
         assert reason in ENDS_EPISODE, reason
         res = self._result(t0, here[None], False, reason, view)
-        return dataclasses.replace(res, ends_episode=True)
+        return replace(res, ends_episode=True)
 
     def _result(self, t0, pts, success, reason, view) -> PlanResult:
         pts = np.ascontiguousarray(pts, dtype=float)

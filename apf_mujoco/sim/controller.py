@@ -57,6 +57,7 @@ __all__ = [
     "PathTracker",
     "approach_speed_limit",
     "limit_approach",
+    "moving_clearances",
     "polyline_distance",
     "simplify_path",
 ]
@@ -133,18 +134,30 @@ def approach_speed_limit(
 def limit_approach(v: np.ndarray, normals: np.ndarray, limits: np.ndarray) -> np.ndarray:
     """The velocity closest to ``v`` whose speed towards each obstacle ``i`` is at most
     ``limits[i]``: ``-normals[i] . v <= limits[i]`` (``normals`` are unit vectors away
-    from the obstacles, ``limits >= 0``).
+    from the obstacles).
 
     An exact 2-D quadratic program: the optimum is ``v`` itself, its projection onto
-    one constraint line, or a corner of two; ``0`` is always feasible. The result is
-    never longer than ``v`` (projection onto a convex set that holds 0).
+    one constraint line, or a corner of two. With ``limits >= 0`` (static obstacles)
+    ``0`` is always feasible and the result is never longer than ``v`` (projection
+    onto a convex set that holds 0). A negative limit (an obstacle coming closer:
+    the robot must move *away*, :func:`moving_clearances`) can make the constraints
+    infeasible, squeezed between a wall and a moving obstacle: then the negative
+    limits are taken as 0 (stand, rather than drive into the wall).
     """
     v = np.asarray(v, dtype=float)
-    b = -np.asarray(limits, dtype=float)  # constraints n_i . x >= b_i, b_i <= 0
+    limits = np.asarray(limits, dtype=float)
+    best = _nearest_admissible(v, normals, -limits)
+    if best is None:  # infeasible (only with a negative limit): 0 is feasible
+        best = _nearest_admissible(v, normals, -np.maximum(limits, 0.0))
+    return np.zeros(2) if best is None else best
+
+
+def _nearest_admissible(v: np.ndarray, normals: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """The ``x`` nearest ``v`` with ``normals @ x >= b``; ``None`` if there is none."""
     slack = normals @ v - b
     if len(b) == 0 or slack.min() >= 0.0:
         return v
-    cands = [np.zeros(2)]
+    cands = [np.zeros(2)] if b.max() <= 0.0 else []
     for i in np.flatnonzero(slack < 0.0):
         cands.append(v - slack[i] * normals[i])
     for i in range(len(b)):
@@ -152,8 +165,8 @@ def limit_approach(v: np.ndarray, normals: np.ndarray, limits: np.ndarray) -> np
             m = np.array([normals[i], normals[j]])
             if abs(np.linalg.det(m)) > 1e-9:
                 cands.append(np.linalg.solve(m, np.array([b[i], b[j]])))
-    best, best_d = np.zeros(2), float(v @ v)
-    for x in cands[1:]:
+    best, best_d = None, math.inf
+    for x in cands:
         if np.all(normals @ x - b >= -1e-12):
             d = float((x - v) @ (x - v))
             if d < best_d:
@@ -193,6 +206,32 @@ def sensed_clearances(
     first = np.concatenate([[True], sector[order][1:] != sector[order][:-1]])
     keep = order[first]
     return d[keep] - radius, rel[keep] / d[keep, None]
+
+
+def moving_clearances(
+    position: np.ndarray, moving: np.ndarray, radius: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(gaps, normals, closing)`` of the clearance filter for moving obstacles:
+    ``moving`` (K, 5) holds hit points ``x, y``, their obstacle's velocity ``vx, vy``
+    and its id (:meth:`apf_mujoco.planning.moving_obstacles.MovingObstacles.seen_now`).
+    Per obstacle, its hit nearest the robot: the robot disc's gap to it, the unit
+    normal from it to the robot, and ``closing``, the obstacle's speed towards the
+    robot (``v . normal``; negative when it moves away). The filter then holds the
+    *relative* approach speed to what can be braked (in the obstacle's frame the
+    obstacle stands), so a robot in the way of one moves aside in time."""
+    p = np.asarray(position, dtype=float).reshape(2)
+    m = np.asarray(moving, dtype=float).reshape(-1, 5)
+    if len(m) == 0:
+        return np.zeros(0), np.zeros((0, 2)), np.zeros(0)
+    rel = p - m[:, :2]
+    d = np.hypot(rel[:, 0], rel[:, 1])
+    order = np.lexsort((d, m[:, 4]))
+    ids = m[order, 4]
+    keep = order[np.concatenate([[True], ids[1:] != ids[:-1]])]
+    keep = keep[d[keep] > 1e-9]
+    normals = rel[keep] / d[keep, None]
+    closing = (m[keep, 2:4] * normals).sum(axis=1)
+    return d[keep] - radius, normals, closing
 
 
 def simplify_path(
@@ -334,11 +373,8 @@ class PathTracker:
         # speeding up after a corner leaves half the budget to stop the old motion
         self.boost_accel = 0.5 * self.max_accel
         # clearance filter: travel before braking bites (one period, half a period of
-        # stepwise braking, the drives' lag), and the clearance beyond which it is idle
+        # stepwise braking, the drives' lag)
         self.brake_delay = 1.5 * self.control_dt + self.response_time
-        self.filter_range = self.safety_gap + self.max_speed * (
-            self.brake_delay + self.max_speed / (2.0 * self.brake_accel)
-        )
         self._command = np.zeros(2)
         self.reset(path)
 
@@ -478,7 +514,7 @@ class PathTracker:
         obstacles: np.ndarray | None = None,
         radius: float = 0.0,
         *,
-        clearances: tuple[np.ndarray, np.ndarray] | None = None,
+        clearances: tuple[np.ndarray, ...] | None = None,
     ) -> np.ndarray:
         """Velocity command (vx, vy) for the robot at ``position``; hold it ``control_dt``.
 
@@ -499,7 +535,9 @@ class PathTracker:
         path that passes an obstacle closer than the tracking error (a razor-thin
         plan) is so driven with the robot kept ``safety_gap`` off the obstacle
         instead of cutting into it; each gap is convex along a straight move, so the
-        linear prediction is conservative.
+        linear prediction is conservative. A third array, ``closing`` (m/s), makes the
+        obstacles moving ones (:func:`moving_clearances`): each limit is lowered by
+        the obstacle's speed towards the robot, so the robot gives way.
         """
         p = np.asarray(position, dtype=float).reshape(2)
         s, closest = self._project(p)
@@ -551,17 +589,18 @@ class PathTracker:
         return self._command.copy()
 
     def _near(
-        self, clearances: tuple[np.ndarray, np.ndarray] | None
+        self, clearances: tuple[np.ndarray, ...] | None
     ) -> tuple[np.ndarray, np.ndarray] | None:
-        """(normals, approach-speed limits) of the obstacles close enough to matter."""
+        """(normals, approach-speed limits) of the obstacles close enough to matter:
+        those whose limit is below ``max_speed`` (others cannot bind)."""
         if clearances is None:
             return None
         gaps = np.asarray(clearances[0], dtype=float).reshape(-1)
         normals = np.asarray(clearances[1], dtype=float).reshape(-1, 2)
-        close = gaps < self.filter_range
+        limits = approach_speed_limit(gaps, self.safety_gap, self.brake_accel, self.brake_delay)
+        if len(clearances) > 2:  # moving obstacles: the relative approach is limited
+            limits = limits - np.asarray(clearances[2], dtype=float).reshape(-1)
+        close = limits < self.max_speed
         if not close.any():
             return None
-        limits = approach_speed_limit(
-            gaps[close], self.safety_gap, self.brake_accel, self.brake_delay
-        )
-        return normals[close], limits
+        return normals[close], limits[close]

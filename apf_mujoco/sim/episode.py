@@ -67,6 +67,7 @@ from apf_mujoco.planning.perception import Scan
 from apf_mujoco.planning.scenario import Case, Scenario
 from apf_mujoco.sim.controller import (
     PathTracker,
+    moving_clearances,
     polyline_distance,
     sensed_clearances,
     simplify_path,
@@ -453,10 +454,17 @@ class TrackingControl:
         #: Governed without a map (unknown worlds): the clearance filter holds the
         #: robot off the rangefinder hits instead (:func:`sensed_clearances`).
         self.sensed_filter = sensed_filter
+        #: The moving obstacles of the latest plan (:meth:`follow`): the clearance
+        #: filter holds the robot's approach *relative* to each (:func:`moving_clearances`).
+        self.moving: np.ndarray | None = None
 
-    def follow(self, path: np.ndarray, position: np.ndarray) -> None:
-        """Track ``path`` from now on, starting at the robot's ``position``."""
+    def follow(
+        self, path: np.ndarray, position: np.ndarray, moving: np.ndarray | None = None
+    ) -> None:
+        """Track ``path`` from now on, starting at the robot's ``position``;
+        ``moving``: the moving obstacles the plan saw (:attr:`PlanResult.moving`)."""
         self.tracker.reset(_drive_path(np.asarray(path, float), position))
+        self.moving = moving
 
     def command(
         self,
@@ -480,8 +488,26 @@ class TrackingControl:
             seen = hits()
             if clearances is None and self.sensed_filter:  # no map: the filter on the hits
                 clearances = sensed_clearances(position, seen, radius)
+            if self.moving is not None and len(self.moving):
+                clearances = _with_moving(
+                    clearances, moving_clearances(position, self.moving, radius)
+                )
             return self.tracker.command(position, seen, radius, clearances=clearances)
         return self.tracker.command(position, clearances=clearances)
+
+
+def _with_moving(
+    clearances: tuple[np.ndarray, ...] | None, moving: tuple[np.ndarray, np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The clearance filter's static ``clearances`` (closing speed 0) and ``moving`` ones."""
+    if clearances is None:
+        return moving
+    gaps, normals = clearances[0], clearances[1]
+    return (
+        np.concatenate([gaps, moving[0]]),
+        np.vstack([normals, moving[1]]),
+        np.concatenate([np.zeros(len(gaps)), moving[2]]),
+    )
 
 
 # ------------------------------------------------------------------------------ loop
@@ -623,14 +649,15 @@ class _ClosedLoop:
         new = hook(ctx)
         if new is None:
             return
+        moving = None
         if hasattr(new, "path"):
             self.plan = new
             self.plan_time_ms += float(new.plan_time_ms)
             self.n_plans += 1
             if self._check_ended(new):
                 return
-            new = new.path
-        self.control.follow(new, pos)
+            new, moving = new.path, new.moving
+        self.control.follow(new, pos, moving)
         self.followed.append((len(self.driven) - 1, self.tracker.path))
 
     def _check_ended(self, plan: PlanResult) -> bool:
