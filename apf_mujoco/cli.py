@@ -86,6 +86,7 @@ def plan_results(scenario, cases, planner: str) -> list[dict]:
                 "collided": False,
                 "path_length": res.path_length,
                 "plan_time_ms": res.plan_time_ms,
+                "prepare_ms": res.prepare_ms,
                 "sim_time_s": 0.0,
                 "reason": res.reason,
                 "path": res.path.tolist(),
@@ -135,6 +136,7 @@ PLAN_COLUMNS = (
     ("reason", -22, _reason),
     ("length m", 9, _num("path_length", ".2f")),
     ("plan ms", 8, _num("plan_time_ms", ".2f")),
+    ("prep ms", 8, _num("prepare_ms", ".1f")),
     ("min clr m", 9, _num("min_clearance", ".3f")),
 )
 RUN_COLUMNS = (

@@ -24,7 +24,13 @@ checks that both give the same paths, to the bit:
    (the paper's rules: ``cascaded``; ours: ``components``);
 4. **replanning**: one :class:`~apf_mujoco.planning.replanning.Replanner` update
    per control step, as the MuJoCo episode makes them (72 rangefinder rays,
-   simulated here without MuJoCo), in a 600-obstacle world, per knowledge level.
+   simulated here without MuJoCo), in a 600-obstacle world, per knowledge level;
+5. **maps** (not run by default: minutes to an hour): big known maps of the
+   world families (:mod:`apf_mujoco.bench.map_speed`) -- per family and side,
+   our plan time and length / optimal beside grid A* (pyastar2d, with
+   line-of-sight smoothing) and OMPL RRTConnect, the replanning update time
+   and the peak memory, and the log-log slope of the plan time against the
+   side (``--plot``: that plot).
 
 Plans are warm: the kernels are compiled first
 (:func:`apf_mujoco.planning.planners.warm_up`) and each world's view, with its
@@ -33,9 +39,11 @@ are timed (section 3 times that build). Times depend on the machine and its load
 
 Usage: ``python scripts/benchmark_scaling.py [--quick] [--cases N]
 [--brute-cases N] [--counts 10 100 1000 5000] [--sizes 20 50 100 200]
-[--separation 10 20] [--no-brute] [--sections scaling random freespace replan]
-[--rules paper] [--json OUT.json]`` (``--quick``: a few cases, no plain loops
-beyond 1000 obstacles, about a minute).
+[--separation 10 20] [--no-brute] [--sections scaling random freespace replan maps]
+[--rules paper] [--json OUT.json] [--map-families maze rooms grid forest paper_like]
+[--map-sizes 20 50 100 200] [--map-seeds 1] [--map-cases 3] [--no-peers]
+[--optimum-time-limit 60] [--plot OUT.png]`` (``--quick``: a few cases, no plain
+loops beyond 1000 obstacles, about a minute; ``maps`` runs only when named).
 """
 
 from __future__ import annotations
@@ -51,6 +59,8 @@ from typing import Any
 
 import numpy as np
 
+from apf_mujoco.bench.families import FAMILIES
+from apf_mujoco.bench.map_speed import map_speed_markdown, run_map_speed
 from apf_mujoco.bench.random_worlds import GenerationError, random_scenario
 from apf_mujoco.bench.scenario_writer import shape_to_dict
 from apf_mujoco.output import write_json
@@ -371,6 +381,64 @@ def section_replan(args) -> list[dict[str, Any]]:
     return out
 
 
+def section_maps(args) -> dict[str, Any]:
+    seeds = list(range(args.map_seeds))
+    print(
+        f"\n5. known maps: {', '.join(args.map_families)} at "
+        f"{', '.join(f'{s:g}' for s in args.map_sizes)} m, {len(seeds)} seed(s), "
+        f"{args.map_cases} cases each (progress on stderr)"
+    )
+    sys.stdout.flush()
+    report = run_map_speed(
+        args.map_families,
+        args.map_sizes,
+        seeds,
+        args.map_cases,
+        peers=not args.no_peers,
+        replan_steps=args.replan_steps,
+        optimum_time_limit=args.optimum_time_limit,
+    )
+    print(map_speed_markdown(report))
+    sys.stdout.flush()
+    if args.plot:
+        plot_maps(report, args.plot)
+        print(f"plot: {args.plot}")
+    return report
+
+
+def plot_maps(report: dict[str, Any], out: str) -> None:
+    """Log-log plot of the median plan time against the side, per family:
+    ours solid, grid A* (query + smoothing) dashed in the same colour."""
+    from apf_mujoco.extras import require
+
+    require("matplotlib", "plot", "--plot")
+    import matplotlib
+    import matplotlib.ticker
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for k, (family, s) in enumerate(report["slopes"].items()):
+        colour = f"C{k}"
+        ax.plot(s["sizes"], s["plan_ms_median"], "o-", color=colour, label=f"{family}: ours")
+        if any(math.isfinite(v) for v in s["astar_ms_median"]):
+            ax.plot(s["sizes"], s["astar_ms_median"], "s--", color=colour, label=f"{family}: A*")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    sides = sorted({x for s in report["slopes"].values() for x in s["sizes"]})
+    ax.set_xticks(sides, [f"{x:g}" for x in sides])
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    ax.set_xlabel("world side (m)")
+    ax.set_ylabel("median plan time (ms)")
+    ax.set_title("Known maps: ours (solid) and grid A* + smoothing (dashed)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="few cases, no 5000-obstacle brute force")
@@ -420,10 +488,41 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--sections",
         nargs="+",
         default=["scaling", "random", "freespace", "replan"],
-        choices=["scaling", "random", "freespace", "replan"],
+        choices=["scaling", "random", "freespace", "replan", "maps"],
+        help="sections to run (default: all but maps, which is slow)",
     )
+    ap.add_argument(
+        "--map-families",
+        nargs="+",
+        choices=FAMILIES,
+        default=list(FAMILIES),
+        help="maps: world families (default: all)",
+    )
+    ap.add_argument(
+        "--map-sizes",
+        type=float,
+        nargs="+",
+        default=[20.0, 50.0, 100.0, 200.0],
+        help="maps: world sides, m (default 20 50 100 200)",
+    )
+    ap.add_argument(
+        "--map-seeds", type=int, default=1, help="maps: seeds per world, 0.. (default 1: seed 0)"
+    )
+    ap.add_argument("--map-cases", type=int, default=3, help="maps: cases per world (default 3)")
+    ap.add_argument("--no-peers", action="store_true", help="maps: no grid A*, no RRTConnect")
+    ap.add_argument(
+        "--optimum-time-limit",
+        type=float,
+        default=60.0,
+        help="maps: s per case for the optimum (default 60)",
+    )
+    ap.add_argument("--plot", metavar="OUT.png", help="maps: log-log plot of plan ms vs side")
     ap.add_argument("--json", metavar="OUT.json", help="also write every measurement")
     args = ap.parse_args(argv)
+    if args.map_seeds < 1 or args.map_cases < 1:
+        ap.error("--map-seeds and --map-cases: at least 1")
+    if args.plot and "maps" not in args.sections:
+        ap.error("--plot: draws the maps section; add --sections maps")
     if args.brute_cases is None:
         args.brute_cases = args.cases
     if args.quick:
@@ -450,6 +549,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         report["freespace"] = section_freespace(args)
     if "replan" in args.sections:
         report["replan"] = section_replan(args)
+    if "maps" in args.sections:
+        report["maps"] = section_maps(args)
     if args.json:
         write_json(args.json, report)
     return 0

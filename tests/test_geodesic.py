@@ -56,12 +56,15 @@ def _reference_dijkstra(free, factor, seeds, seed_dist, h):
 _D0 = 0.2
 
 
-def _field(free, factor, seeds, seed_dist, h):
+def _field(free, factor, seeds, seed_dist, h, focused=False):
     """A field over ``free`` whose cells cost ``factor`` (in [1, 2)): the clearance
-    that gives that factor, ``-1`` where blocked; and the factors it really gives."""
+    that gives that factor, ``-1`` where blocked; and the factors it really gives.
+    ``focused``: searched in A*'s order (:func:`geodesic._focused_search`)."""
     clr = np.where(free, _D0 * (2.0 - factor), -1.0)
     padded = np.pad(clr, geodesic._PAD, constant_values=-np.inf)
-    field = geodesic.GeodesicField(np.zeros(2), h, 0.0, _D0, 1.0, padded, seeds, seed_dist)
+    field = geodesic.GeodesicField(
+        np.zeros(2), h, 0.0, _D0, 1.0, padded, seeds, seed_dist, focused=focused
+    )
     eff = np.where(clr < _D0, 1.0 + np.minimum((_D0 - clr) / _D0, 1.0), 1.0)
     return field, eff
 
@@ -96,14 +99,17 @@ def test_compiled_grid_search_equals_the_reference(seed):
         assert np.all(np.diff(field.distances(way)) < 0)
 
 
+@pytest.mark.parametrize("focused", [False, True], ids=["dijkstra", "a-star"])
 @pytest.mark.parametrize("seed", range(6))
-def test_stopped_and_resumed_searches_settle_exact_distances(seed):
+def test_stopped_and_resumed_searches_settle_exact_distances(seed, focused):
     """A search stopped once a few cells are settled has them at their true
     distance; resumed for other cells, it is exact again; with a bound, every
-    cell nearer than it is settled."""
-    rng, free, factor, seeds, seed_dist = _random_grid(seed + 10)
+    cell nearer than it is settled. So in A*'s order (keyed anew towards the
+    cells of each question)."""
+    rng, free, factor, seeds, seed_dist = _random_grid(seed + 10 + 10 * focused)
     h = 0.1
-    field, factor = _field(free, factor, seeds, seed_dist, h)
+    field, factor = _field(free, factor, seeds, seed_dist, h, focused=focused)
+    assert field.focused == focused
     ref = _reference_dijkstra(free, factor, seeds, seed_dist, h)
     reach = np.flatnonzero(np.isfinite(ref))
     every = np.arange(free.size)

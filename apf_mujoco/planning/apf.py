@@ -45,7 +45,7 @@ from apf_mujoco.planning.local_minimum import (
 from apf_mujoco.planning.mechanisms import field_mask
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.wall_following import WallFollowResult, follow_wall_known
-from apf_mujoco.planning.world import WorldView
+from apf_mujoco.planning.world import WorldView, map_is_known
 
 __all__ = [
     "ApfOutcome",
@@ -349,11 +349,6 @@ def apf_point_sequence(
             return seq.outcome(False, "max_steps", wall_follows)
 
 
-def _map_known(world: WorldView) -> bool:
-    """A known map: obstacle shapes and the border, no sensed points."""
-    return world.has_geometry and world.border and len(world.points) == 0
-
-
 def _escape(
     world: WorldView,
     q: np.ndarray,
@@ -367,7 +362,7 @@ def _escape(
     the geodesic (:mod:`apf_mujoco.planning.geodesic`; ``track``: the APF run
     that ended at ``q``), else -- and where the geodesic grid does not connect
     ``q`` to the goal -- by wall-following (Fig. 7)."""
-    if tuning.rules == "ours" and tuning.enabled("geodesic_escape") and _map_known(world):
+    if tuning.rules == "ours" and tuning.enabled("geodesic_escape") and map_is_known(world):
         esc = memory.begin(q, float(np.hypot(*(q - goal))), world.clearance(q))
         way = geodesic_escape(world, q, goal, params, tuning, memory.avoid, track)
         if way is not None:

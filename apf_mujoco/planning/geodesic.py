@@ -35,11 +35,13 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from apf_mujoco.planning.binary_heap import grown, heap_pop, heap_push, heapify
+from apf_mujoco.planning.corridor import CoarseGraph, Corridor, coarse_graph
 from apf_mujoco.planning.geometry import _box_feature, segment_clearance
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.world import WorldView
 
-__all__ = ["GeodesicField", "geodesic_escape", "geodesic_field", "geodesic_way"]
+__all__ = ["GeodesicField", "geodesic_escape", "geodesic_field", "geodesic_way", "way_on"]
 
 #: The 16 moves of the grid search: (di, dj), and the two cells a knight's move
 #: passes through (which must be free too).
@@ -144,6 +146,96 @@ def _cost_factor(c, D0, cost):
     return 1.0 + cost * min((D0 - c) / D0, 1.0)
 
 
+@njit(cache=True, inline="always")
+def _to_box(c, W, pad, h, box):
+    """Distance (m) from the centre of the padded cell ``c`` (grid ``W`` cells
+    wide) to the rectangle ``box`` = [x0, y0, x1, y1] (0 inside it)."""
+    x = (c % W - pad + 0.5) * h
+    y = (c // W - pad + 0.5) * h
+    dx = max(box[0] - x, 0.0, x - box[2])
+    dy = max(box[1] - y, 0.0, y - box[3])
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def _rekey(hk, hv, size, dist, W, pad, h, box):
+    """Key the heap's entries for a new target ``box``, and heapify."""
+    for k in range(size):
+        hk[k] = dist[hv[k]] + _to_box(hv[k], W, pad, h, box)
+    heapify(hk, hv, size)
+
+
+@njit(cache=True)
+def _focused_search(
+    clr, margin, D0, cost, dist, nxt, done, hk, hv, state, touched, delta, via1, via2,
+    length, h, W, pad, mark, stamp, targets, allowed, bound, box, max_settled,
+):  # fmt: skip
+    """:func:`_search` in A*'s order: the queue is a binary heap keyed by the
+    distance from the goal plus the straight distance on to the bounding
+    ``box`` of the targets. That is a lower bound of the way on (a move costs
+    at least its length) which changes by at most a move's length from cell to
+    cell, so a settled cell's distance is exact, as in Dijkstra's order; the
+    search stops once the least key passes ``bound``, or after ``max_settled``
+    cells (a work budget; negative: none). ``state`` holds [heap
+    entries, cells touched]; ``touched`` lists every cell whose distance was
+    set. Returns the heap, ``touched`` (grown if needed) and how many cells it
+    settled."""
+    size, n_touched = state[0], state[1]
+    left = _mark_targets(targets, done, mark, stamp)
+    nm = delta.shape[0]
+    settled = 0
+    while size > 0 and left > allowed and hk[0] <= bound and settled != max_settled:
+        _, c = heap_pop(hk, hv, size)
+        size -= 1
+        if done[c]:
+            continue
+        done[c] = True
+        settled += 1
+        if mark[c] == stamp:
+            left -= 1
+        d = dist[c]
+        fc = _cost_factor(clr[c], D0, cost)
+        for mv in range(nm):
+            cc = c + delta[mv]
+            if done[cc]:
+                continue
+            nd = d + _move_cost(clr, margin, D0, cost, c, cc, via1[mv], via2[mv], length[mv], fc)
+            if nd < dist[cc]:
+                if dist[cc] == np.inf:
+                    touched = grown(touched, n_touched)
+                    touched[n_touched] = cc
+                    n_touched += 1
+                dist[cc] = nd
+                nxt[cc] = c
+                hk = grown(hk, size)
+                hv = grown(hv, size)
+                heap_push(hk, hv, size, nd + _to_box(cc, W, pad, h, box), cc)
+                size += 1
+    state[0], state[1] = size, n_touched
+    return hk, hv, touched, settled
+
+
+@njit(cache=True, inline="always")
+def _mark_targets(targets, done, mark, stamp):
+    """Mark the unsettled ``targets`` with ``stamp``; how many there are."""
+    left = 0
+    for t in targets:
+        if not done[t] and mark[t] != stamp:
+            mark[t] = stamp
+            left += 1
+    return left
+
+
+@njit(cache=True, inline="always")
+def _move_cost(clr, margin, D0, cost, c, cc, via1, via2, length, fc):
+    """The cost of the move ``c -> cc`` (through ``c + via1`` and ``c + via2``)
+    of ``length``: ``inf`` unless all three cells are free (``clr >= margin``),
+    else the length times the mean cost factor of ``c`` (``fc``) and ``cc``."""
+    if not (clr[cc] >= margin and clr[c + via1] >= margin and clr[c + via2] >= margin):
+        return np.inf
+    return length * (fc + _cost_factor(clr[cc], D0, cost))
+
+
 #: Slots of the bucket queue's ring: a move spans at most 5 buckets (see :func:`_search`).
 _SLOTS = 8
 
@@ -151,7 +243,7 @@ _SLOTS = 8
 @njit(cache=True)
 def _search(
     clr, margin, D0, cost, dist, nxt, done, head, e_node, e_next, state, delta, via1, via2,
-    length, h, mark, stamp, targets, allowed, bound,
+    length, h, mark, stamp, targets, allowed, bound, in_corridor, piece, corridor,
 ):  # fmt: skip
     """Go on with Dijkstra's search from the goal until at most ``allowed`` of
     the ``targets`` (padded cells) are unsettled, or every cell within ``bound``
@@ -162,21 +254,18 @@ def _search(
     A cell is free where its clearance ``clr`` (padded, flat) is at least
     ``margin``; a move costs its length times the mean :func:`_cost_factor` of its
     two cells (>= 1); a diagonal or knight's move needs the cells it passes
-    through free as well.
+    through free as well. With ``in_corridor``, only cells whose ``piece`` is
+    in the ``corridor`` (:mod:`apf_mujoco.planning.corridor`) are entered.
     The queue is a ring of buckets of width ``h``, the least move cost: a move
     from a cell of bucket b lands in bucket b + 1 or later, so the cells of one
     bucket cannot improve each other and settling bucket after bucket is exact.
     A move costs at most ``0.5 h sqrt(5) * 4 < 5 h``: it spans at most 5 buckets.
     ``state`` holds [current bucket, entries in use, live entries]. Returns the
-    entry lists (grown if needed)."""
+    entry lists (grown if needed) and how many cells it settled."""
     cur, n_entries, live = state[0], state[1], state[2]
-    left = 0
-    for t in targets:
-        if not done[t] and mark[t] != stamp:
-            mark[t] = stamp
-            left += 1
-    cap = e_node.shape[0]
+    left = _mark_targets(targets, done, mark, stamp)
     nm = delta.shape[0]
+    settled = 0
     while live > 0 and left > allowed and cur * h <= bound:
         slot = cur % _SLOTS
         e = head[slot]
@@ -188,31 +277,24 @@ def _search(
             if done[c]:
                 continue
             done[c] = True
+            settled += 1
             if mark[c] == stamp:
                 left -= 1
             d = dist[c]
             fc = _cost_factor(clr[c], D0, cost)
             for mv in range(nm):
                 cc = c + delta[mv]
-                if done[cc] or not (
-                    clr[cc] >= margin
-                    and clr[c + via1[mv]] >= margin
-                    and clr[c + via2[mv]] >= margin
-                ):
+                if done[cc] or (in_corridor and not corridor[piece[cc]]):
                     continue
-                nd = d + length[mv] * (fc + _cost_factor(clr[cc], D0, cost))
+                nd = d + _move_cost(
+                    clr, margin, D0, cost, c, cc, via1[mv], via2[mv], length[mv], fc
+                )
                 if nd < dist[cc]:
                     dist[cc] = nd
                     nxt[cc] = c
                     b = max(int(nd / h), cur + 1)
-                    if n_entries == cap:
-                        cap *= 2
-                        grown = np.empty(cap, dtype=np.int64)
-                        grown[:n_entries] = e_node[:n_entries]
-                        e_node = grown
-                        grown = np.empty(cap, dtype=np.int64)
-                        grown[:n_entries] = e_next[:n_entries]
-                        e_next = grown
+                    e_node = grown(e_node, n_entries)
+                    e_next = grown(e_next, n_entries)
                     s2 = b % _SLOTS
                     e_node[n_entries] = cc
                     e_next[n_entries] = head[s2]
@@ -224,7 +306,7 @@ def _search(
             break
         cur += 1
     state[0], state[1], state[2] = cur, n_entries, live
-    return e_node, e_next
+    return e_node, e_next, settled
 
 
 @njit(cache=True)
@@ -286,6 +368,62 @@ def _near_cells(px, py, radius, clr, pad, margin, h, w, min_clear):
 _PAD = 2
 
 
+class _Scratch:
+    """The per-cell arrays of one search: distances, next cells, settled flags
+    and the marks of the cells asked about (compared with ``stamp``)."""
+
+    def __init__(self, n: int) -> None:
+        # filled, not np.zeros/np.empty: every page is touched now, not in a search
+        self.dist = np.full(n, np.inf)
+        self.nxt = np.full(n, -1, dtype=np.int64)  # written before it is read
+        self.done = np.full(n, False)
+        self.mark = np.full(n, 0, dtype=np.int64)
+        self.stamp = 0
+        self.owner: GeodesicField | None = None
+
+    def clear(self, touched: np.ndarray) -> None:
+        """Undo a search that set the distances of ``touched`` (and no others)."""
+        self.dist[touched] = np.inf
+        self.done[touched] = False
+
+
+class _ScratchPool:
+    """A grid's per-cell arrays, reused by the fields of its goals: a million
+    cells take some 25 MB, and filling fresh memory costs more than a search
+    in a corridor. The fields of the ``size`` goals used last keep theirs."""
+
+    def __init__(self, n: int, size: int = 2) -> None:
+        self.n, self.size = n, size
+        self.sets: list[_Scratch] = []
+
+    def reserve(self) -> None:
+        """Allocate every set now (a map's preparation), not at the first searches."""
+        while len(self.sets) < self.size:
+            self.sets.append(_Scratch(self.n))
+
+    def acquire(self, field: GeodesicField) -> _Scratch:
+        """A cleared set of arrays for ``field`` (taken from the field used longest ago)."""
+        free = [s for s in self.sets if s.owner is None]
+        if free:
+            s = free[0]
+            self.sets.remove(s)
+        elif len(self.sets) < self.size:
+            s = _Scratch(self.n)
+        else:
+            s = self.sets.pop(0)
+            if s.owner is not None:
+                s.clear(s.owner._touched())
+                s.owner._scratch = None
+        s.owner = field
+        self.sets.append(s)
+        return s
+
+    def used(self, s: _Scratch) -> None:
+        """``s`` was used now (the last to be taken back)."""
+        self.sets.remove(s)
+        self.sets.append(s)
+
+
 class GeodesicField:
     """Geodesic distances to ``goal`` on a grid of cell size ``h``, and each
     cell's next cell towards it, found on demand: :meth:`settle` goes on with one
@@ -308,31 +446,93 @@ class GeodesicField:
         clearance: np.ndarray,
         seeds: np.ndarray,
         seed_dist: np.ndarray,
+        graph: CoarseGraph | None = None,
+        pool: _ScratchPool | None = None,
+        focused: bool = False,
     ) -> None:
         """``clearance``: of the cell centres, padded by ``_PAD`` cells of ``-inf``
         (:func:`_clearance_grid`); ``seeds``: the cells that see the goal, at
-        ``seed_dist``; ``D0``, ``cost``: the cost factor (:func:`_cost_factor`)."""
+        ``seed_dist``; ``D0``, ``cost``: the cost factor (:func:`_cost_factor`);
+        ``graph``: the map's :class:`~apf_mujoco.planning.corridor.CoarseGraph`
+        of this grid, to keep each search to a corridor (``None``: the whole grid);
+        ``pool``: the grid's per-cell arrays, shared by the fields of its goals;
+        ``focused``: search in A*'s order towards the cells asked about
+        (:func:`_focused_search`: the same distances, fewer cells where the way is
+        mostly open)."""
         self.goal, self.h, self.margin = goal, h, margin
         self._D0, self._cost = float(D0), float(cost)
         self._clr = clearance
         self._clr_flat = clearance.ravel()
         self._W = W = clearance.shape[1]
         self.shape = (clearance.shape[0] - 2 * _PAD, W - 2 * _PAD)
-        n = self._clr_flat.shape[0]
-        self._dist = np.full(n, np.inf)
-        # written before it is read: a cell's next cell once it is reached (-1 at the seeds)
-        self._nxt = np.empty(n, dtype=np.int64)
-        self._done = np.zeros(n, dtype=np.bool_)
-        self._mark = np.zeros(n, dtype=np.int64)
-        self._stamp = 0
         self._tables = _move_tables(W, h, _MOVES)
-        # the seeds (cells that see the goal, within 2.5 cells of the first one)
-        p = self._padded(seeds)
-        np.minimum.at(self._dist, p, seed_dist)
-        self._nxt[p] = -1
+        self._seeds = self._padded(seeds)
+        self._seed_dist = np.asarray(seed_dist, dtype=np.float64)
+        self.corridor: Corridor | None = None
+        if graph is not None:
+            pieces = graph.label[self._seeds]
+            ok = pieces >= 0
+            centres = graph.centres[pieces[ok]]
+            # the seeds' pieces, at the way through their nearest seed cell
+            d = self._seed_dist[ok] + np.hypot(*(centres - self.centres(seeds[ok])).T)
+            self.corridor = Corridor(graph, pieces[ok].astype(np.int64), d)
+        self._no_corridor = (np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.bool_))
+        self.focused = bool(focused) and graph is None
+        #: Focused searches: cells the search may still settle before it stops
+        #: for now (``None``: no budget), and whether it stopped so, unfinished
+        #: (asked again, it goes on where it stopped).
+        self.budget: int | None = None
+        self.exhausted = False
+
+        #: How often the search was begun anew for a wider corridor.
+        self.restarts = 0
+        self._pool = pool if pool is not None else _ScratchPool(self._clr_flat.shape[0])
+        self._scratch: _Scratch | None = None
+        self._e_node = np.zeros(0, dtype=np.int64)
+        self._state = np.zeros(3, dtype=np.int64)
+
+    def _arrays(self) -> _Scratch:
+        """The per-cell arrays of this search, from the grid's pool; taken back
+        from another goal's field (which then starts over when asked again), the
+        search starts over from the seeds."""
+        s = self._scratch
+        if s is None or s.owner is not self:
+            s = self._scratch = self._pool.acquire(self)
+            self._start()
+        elif self._pool.sets[-1] is not s:
+            self._pool.used(s)
+        return s
+
+    def _touched(self) -> np.ndarray:
+        """Every cell whose distance this search has set (the queue's entries)."""
+        return self._e_node[: self._state[1]]
+
+    def _reset(self) -> None:
+        """Nothing settled any more: the seeds in the queue."""
+        s = self._arrays()
+        s.clear(self._touched())
+        self._start()
+
+    def _start(self) -> None:
+        s = self._scratch
+        h = self.h
+        p = self._seeds
+        np.minimum.at(s.dist, p, self._seed_dist)
+        s.nxt[p] = -1
         p = np.unique(p)
-        cur = int(self._dist[p].min() / h)
-        slots = np.minimum(self._dist[p] / h, cur + _SLOTS - 1).astype(np.int64) % _SLOTS
+        self._settled = 0
+        if self.focused:
+            self._box = np.full(4, np.nan)  # keyed for the first targets asked about
+            cap = max(1024, 8 * len(p))
+            self._hk = np.zeros(cap)
+            self._hv = np.zeros(cap, dtype=np.int64)
+            self._hv[: len(p)] = p
+            self._e_node = np.empty(cap, dtype=np.int64)
+            self._e_node[: len(p)] = p
+            self._state = np.array([len(p), len(p), 0], dtype=np.int64)
+            return
+        cur = int(s.dist[p].min() / h)
+        slots = np.minimum(s.dist[p] / h, cur + _SLOTS - 1).astype(np.int64) % _SLOTS
         self._head = np.full(_SLOTS, -1, dtype=np.int64)
         cap = max(1024, 8 * len(p))
         self._e_node = np.empty(cap, dtype=np.int64)
@@ -342,6 +542,20 @@ class GeodesicField:
             self._e_next[k] = self._head[slot]
             self._head[slot] = k
         self._state = np.array([cur, len(p), len(p)], dtype=np.int64)
+
+    def focus(self, cells: np.ndarray) -> None:
+        """Widen the corridor to hold the ways from ``cells`` to the goal; the
+        search begins anew when it had settled cells in a narrower one (a no-op
+        without a corridor, or when it holds them already)."""
+        if self.corridor is None:
+            return
+        pieces = self.corridor.graph.pieces_of(self._padded(cells))
+        if self.corridor.covers(pieces):
+            return
+        self.corridor.widen(pieces)
+        if self._scratch is not None and self._scratch.owner is self and self._settled:
+            self.restarts += 1
+            self._reset()
 
     @property
     def clearance(self) -> np.ndarray:
@@ -356,7 +570,9 @@ class GeodesicField:
     @property
     def settled(self) -> int:
         """How many cells are settled so far (the work done: for the benchmarks)."""
-        return int(np.count_nonzero(self._done))
+        if self._scratch is None or self._scratch.owner is not self:
+            return 0
+        return self._settled
 
     def _padded(self, cells: np.ndarray) -> np.ndarray:
         j, i = np.divmod(np.asarray(cells, dtype=np.int64), self.shape[1])
@@ -378,22 +594,55 @@ class GeodesicField:
         cells = np.unique(np.asarray(cells, dtype=np.int64))
         if len(cells) == 0:
             return
+        self.focus(cells)
+        sc = self._arrays()
         targets = self._padded(cells)
-        if int(np.count_nonzero(~self._done[targets])) <= allowed:
+        if int(np.count_nonzero(~sc.done[targets])) <= allowed:
             return
-        self._stamp += 1
+        sc.stamp += 1
         delta, via1, via2, length = self._tables
-        self._e_node, self._e_next = _search(
-            self._clr_flat, self.margin, self._D0, self._cost, self._dist, self._nxt,
-            self._done, self._head, self._e_node, self._e_next, self._state, delta, via1,
-            via2, length, self.h, self._mark, self._stamp, targets, allowed, float(bound),
+        if self.corridor is None:
+            piece, corridor = self._no_corridor
+        else:
+            piece, corridor = self.corridor.graph.label, self.corridor.allowed
+        if self.focused:
+            self._settled += self._settle_focused(sc, targets, allowed, bound)
+            return
+        self._e_node, self._e_next, settled = _search(
+            self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
+            self._head, self._e_node, self._e_next, self._state, delta, via1, via2, length,
+            self.h, sc.mark, sc.stamp, targets, allowed, float(bound),
+            self.corridor is not None, piece, corridor,
         )  # fmt: skip
+        self._settled += int(settled)
+
+    def _settle_focused(self, sc: _Scratch, targets: np.ndarray, allowed: int, bound) -> int:
+        """:meth:`settle` by :func:`_focused_search`, keyed towards ``targets``."""
+        cx, cy = self.centres(self._unpadded(targets)).T
+        box = np.array([cx.min(), cy.min(), cx.max(), cy.max()])
+        size = int(self._state[0])
+        if not np.array_equal(box, self._box):
+            self._box = box
+            _rekey(self._hk, self._hv, size, sc.dist, self._W, _PAD, self.h, box)
+        delta, via1, via2, length = self._tables
+        self._hk, self._hv, self._e_node, settled = _focused_search(
+            self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
+            self._hk, self._hv, self._state, self._e_node, delta, via1, via2, length, self.h,
+            self._W, _PAD, sc.mark, sc.stamp, targets, allowed, float(bound), box,
+            -1 if self.budget is None else self.budget,
+        )  # fmt: skip
+        if self.budget is not None:
+            self.budget -= int(settled)
+            if self.budget <= 0 and int(np.count_nonzero(~sc.done[targets])) > allowed:
+                self.exhausted = self._state[0] > 0 and self._hk[0] <= bound
+        return int(settled)
 
     def distances(self, cells: np.ndarray) -> np.ndarray:
         """The geodesic distance of each cell to the goal where it is settled,
         else ``inf`` (:meth:`settle` them first)."""
+        sc = self._arrays()
         p = self._padded(cells)
-        return np.where(self._done[p], self._dist[p], np.inf)
+        return np.where(sc.done[p], sc.dist[p], np.inf)
 
     def entry(self, world: WorldView, q: np.ndarray) -> int:
         """The cell through which ``q`` joins the grid: of the free cells ``q``
@@ -408,15 +657,17 @@ class GeodesicField:
         self.settle(cells, allowed=len(np.unique(cells)) - 1)  # the first one reached
         total = d + self.distances(cells)
         best = float(total.min())
-        if math.isfinite(best):  # then every one that may beat it
+        if math.isfinite(best) and not self.exhausted:  # then every one that may beat it
             self.settle(cells, bound=best)
             total = d + self.distances(cells)
+        if self.exhausted:
+            return -1
         k = int(np.argmin(total))
         return int(cells[k]) if math.isfinite(total[k]) else -1
 
     def cells_to_goal(self, c: int) -> np.ndarray:
         """The cells from the settled cell ``c`` to the goal, one move apart."""
-        nxt = self._nxt
+        nxt = self._arrays().nxt
         p = int(self._padded(np.array([c]))[0])
         out = [p]
         while nxt[out[-1]] >= 0:
@@ -430,6 +681,83 @@ def _grid_shape(world: WorldView, tuning: Tuning) -> tuple[float, int, int]:
     return h, math.ceil(W / h), math.ceil(H / h)
 
 
+def _grid_clearances(world: WorldView, h: float, cap: float, pad: int) -> np.ndarray:
+    k = world.kernel
+    circles = k.circles
+    if len(k.points):  # sensed points: circles of radius 0
+        circles = np.vstack([circles, np.column_stack([k.points, np.zeros(len(k.points))])])
+    W, H = world.size
+    nx, ny = math.ceil(W / h), math.ceil(H / h)
+    return _clearance_grid(k.boxes, circles, k.width, k.height, k.radius, h, nx, ny, cap, pad)
+
+
+def cell_clearances(world: WorldView, h: float, cap: float) -> np.ndarray:
+    """The C-space clearance of the centre ``((i + 0.5) h, (j + 0.5) h)`` of every
+    cell of an ``h`` grid over ``world``, capped at ``cap``, as ``(ny, nx)``
+    (not memoised; for grid peers and tools)."""
+    return _grid_clearances(world, float(h), float(cap), 0)
+
+
+def clearance_grid(world: WorldView, h: float, D0: float) -> np.ndarray:
+    """The C-space clearance of every cell centre of the ``h`` grid, capped at
+    ``D0`` and padded by ``_PAD`` cells of ``-inf`` (:func:`_clearance_grid`):
+    built once per world view, shared by the fields of every goal."""
+    memo = world.memo("clearance_grid")
+    key = (h, D0)
+    if key not in memo:
+        memo[key] = _grid_clearances(world, h, D0, _PAD)
+    return memo[key]
+
+
+def _pool(n: int) -> _ScratchPool:
+    """The pool of per-cell search arrays for grids of ``n`` cells, shared by
+    every view of that grid size: the known map's cases, and the views a
+    replanner makes of its seen map step after step."""
+    pool = _POOLS.pop(n, None) or _ScratchPool(n)
+    _POOLS[n] = pool  # the most recently used last
+    while len(_POOLS) > _POOLS_KEPT:
+        _POOLS.pop(next(iter(_POOLS)))
+    return pool
+
+
+#: Pools of search arrays by grid size (the most recently used last), at most
+#: :data:`_POOLS_KEPT` of them.
+_POOLS: dict[int, _ScratchPool] = {}
+_POOLS_KEPT = 2
+
+
+def uses_corridor(world: WorldView, tuning: Tuning) -> bool:
+    """Whether the geodesic searches of ``world`` keep to a corridor
+    (:mod:`apf_mujoco.planning.corridor`): on known maps whose grid has more
+    than ``tuning.geodesic_corridor_cells`` cells, unless ``geodesic_corridor``
+    is switched off."""
+    if not tuning.enabled("geodesic_corridor") or len(world.points):
+        return False
+    _, nx, ny = _grid_shape(world, tuning)
+    return nx * ny > tuning.geodesic_corridor_cells
+
+
+def map_graph(world: WorldView, params: Params, tuning: Tuning) -> CoarseGraph:
+    """The coarse graph of ``world``'s geodesic grid (built once per view)."""
+    h, _, _ = _grid_shape(world, tuning)
+    margin = max(tuning.min_wall_offset, 0.0)
+    key = (h, params.D0, margin, tuning.clearance_cost)
+    memo = world.memo("coarse_graph")
+    if key not in memo:
+        clr = clearance_grid(world, h, params.D0)
+        memo[key] = coarse_graph(clr, margin, _PAD, h, params.D0, tuning.clearance_cost)
+    return memo[key]
+
+
+def prepare_geodesic(world: WorldView, params: Params, tuning: Tuning) -> None:
+    """Build the map's part of every geodesic search now: the grid's clearances
+    and, where the searches keep to a corridor, its coarse graph."""
+    h, _, _ = _grid_shape(world, tuning)
+    _pool(clearance_grid(world, h, params.D0).size).reserve()
+    if uses_corridor(world, tuning):
+        map_graph(world, params, tuning)
+
+
 def geodesic_field(
     world: WorldView, goal: Sequence[float], params: Params, tuning: Tuning
 ) -> GeodesicField | None:
@@ -440,27 +768,38 @@ def geodesic_field(
     where its clearance ``c`` is below ``D0``: the way keeps ``D0`` from the walls
     where that is cheap, and goes closer -- down to ``tuning.min_wall_offset`` --
     where keeping it would be a detour (gaps narrower than the robot plus ``2 D0``).
+    On large known maps (:func:`uses_corridor`) each search keeps to a corridor.
     """
     g = np.asarray(goal, dtype=np.float64)
-    h, nx, ny = _grid_shape(world, tuning)
+    h, _, _ = _grid_shape(world, tuning)
     D0 = params.D0
     margin = max(tuning.min_wall_offset, 0.0)
-    key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost)
+    corridor = uses_corridor(world, tuning)
+    key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost, corridor)
     memo = world.memo("geodesic")
     if key in memo:
         return memo[key]
-    k = world.kernel
-    circles = k.circles
-    if len(k.points):  # sensed points: circles of radius 0
-        circles = np.vstack([circles, np.column_stack([k.points, np.zeros(len(k.points))])])
-    clr = _clearance_grid(k.boxes, circles, k.width, k.height, k.radius, h, nx, ny, D0, _PAD)
+    clr = clearance_grid(world, h, D0)
     reach = 2.5 * h + D0
-    seeds, seed_d = _near_cells(float(g[0]), float(g[1]), reach, clr, _PAD, margin, h, k, 0.0)
+    seeds, seed_d = _near_cells(
+        float(g[0]), float(g[1]), reach, clr, _PAD, margin, h, world.kernel, 0.0
+    )
     field = None
     if len(seeds):
-        field = GeodesicField(g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d)
+        graph = map_graph(world, params, tuning) if corridor else None
+        # sensed views (a seen map: mostly unseen, so open, space) in A*'s order
+        field = GeodesicField(
+            g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
+            _pool(clr.size), focused=len(world.points) > 0,
+        )  # fmt: skip
     memo[key] = field
+    while len(memo) > _FIELDS_KEPT:  # each holds some 25 bytes per cell
+        memo.pop(next(iter(memo)))
     return field
+
+
+#: Fields (goals) kept per world view.
+_FIELDS_KEPT = 4
 
 
 def geodesic_way(
@@ -468,11 +807,20 @@ def geodesic_way(
 ) -> np.ndarray | None:
     """The geodesic from ``q`` to ``goal`` as a taut polyline (its vertices where
     the way turns round a wall), or ``None`` when the grid does not connect them."""
+    field = geodesic_field(world, goal, params, tuning)
+    return None if field is None else way_on(field, world, q, params, tuning)
+
+
+def way_on(
+    field: GeodesicField, world: WorldView, q: Sequence[float], params: Params, tuning: Tuning
+) -> np.ndarray | None:
+    """:func:`geodesic_way` on ``field`` (its grid may be of an earlier view of
+    the world than ``world``, on which the way is pulled taut): ``None`` when
+    the grid does not connect ``q`` to the goal, or the field's work budget ran
+    out first (then ``field.exhausted``)."""
     qa = np.asarray(q, dtype=np.float64)
-    g = np.asarray(goal, dtype=np.float64)
-    field = geodesic_field(world, g, params, tuning)
-    if field is None:
-        return None
+    g = field.goal
+    field.exhausted = False
     c = field.entry(world, qa)
     if c < 0:
         return None
@@ -563,11 +911,12 @@ def _walk_back(
     i = np.clip((track[:, 0] / field.h).astype(np.int64), 0, nx - 1)
     j = np.clip((track[:, 1] / field.h).astype(np.int64), 0, ny - 1)
     cells = j * nx + i
+    qa = np.asarray(q, dtype=np.float64)
+    field.focus(np.concatenate([cells, _cells_near(field, qa)]))  # one corridor for all
     off = np.hypot(*(track - field.centres(cells)).T)
     walked = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))])
     # only the cells whose way may save the gain need their distance: those
     # nearer the goal than going on from q (all of them if q is cut off)
-    qa = np.asarray(q, dtype=np.float64)
     c = field.entry(world, qa)  # going on from q: the way through its entry cell
     last = math.inf
     if c >= 0:
@@ -582,6 +931,15 @@ def _walk_back(
     if k >= len(track) - 2 or total[k] >= (1.0 - _WALK_BACK_GAIN) * total[-1]:
         return np.zeros((0, 2))
     return track[k:-1][::-1]
+
+
+def _cells_near(field: GeodesicField, q: np.ndarray) -> np.ndarray:
+    """The cells of the 5 x 5 block round ``q`` (those its entry is chosen from)."""
+    ny, nx = field.shape
+    i0, j0 = int(q[0] / field.h), int(q[1] / field.h)
+    i = np.clip(np.arange(i0 - 2, i0 + 3), 0, nx - 1)
+    j = np.clip(np.arange(j0 - 2, j0 + 3), 0, ny - 1)
+    return (j[:, None] * nx + i[None, :]).ravel()
 
 
 def _walk(way: np.ndarray, step: float) -> np.ndarray:

@@ -28,6 +28,7 @@ MECHANISMS: dict[str, str] = {
     "visible_sides": "sensed rules (a)-(b): go to the side in sensing range, Fig. 8(a)-(b)",
     "moving_tendency": "sensed rule (c): keep the tendency of the last five moves, Fig. 8(c)-(e)",
     "geodesic_escape": "rules ours, known map: escape along the way to the goal on the map",
+    "geodesic_corridor": "rules ours, known map: the geodesic search keeps to a corridor (speed)",
     "seen_map_escape": "rules ours, sensed worlds: escape along the way on the map seen so far",
     "moving_prediction": "rules ours, sensed worlds: keep off where moving obstacles will be",
     "moving_clearance": "rules ours, sensed worlds: velocity commands give way to moving obstacles",

@@ -26,10 +26,11 @@ import numpy as np
 
 from apf_mujoco.planning.apf import apf_point_sequence
 from apf_mujoco.planning.bidirectional import OneWayPlan, bidirectional
+from apf_mujoco.planning.geodesic import prepare_geodesic
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.regression_search import erase_loops, regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
-from apf_mujoco.planning.world import WorldView, merge_for
+from apf_mujoco.planning.world import WorldView, map_is_known, merge_for
 
 PLANNERS: tuple[str, ...] = (
     "apf",
@@ -70,6 +71,9 @@ class PlanResult:
     #: (K, 5) rows ``x, y, vx, vy, id`` (:meth:`MovingObstacles.seen_now`), for the
     #: velocity commands' clearance filter; ``None`` where nothing is tracked.
     moving: np.ndarray | None = None
+    #: Wall time (ms) this call spent preparing the map (:func:`prepare`), apart
+    #: from ``plan_time_ms``: 0 when the view was prepared before.
+    prepare_ms: float = 0.0
 
     @property
     def path_length(self) -> float:
@@ -200,12 +204,45 @@ def plan(
     g = check_point("goal", goal, world)
     if not _warmed:
         warm_up()  # compile the kernels before the time budget starts
+    tuning = tuning or Tuning()
+    prep_ms = prepare(world, params, tuning, planner)
     t0 = time.perf_counter()
-    one, which = _plan_one_way(world, s, g, params, tuning or Tuning(), planner)
+    one, which = _plan_one_way(world, s, g, params, tuning, planner)
     ms = (time.perf_counter() - t0) * 1e3
     return PlanResult(
-        planner, one.success, one.reason, one.path, one.apf_path, ms, one.wall_follows, which
+        planner,
+        one.success,
+        one.reason,
+        one.path,
+        one.apf_path,
+        ms,
+        one.wall_follows,
+        which,
+        prepare_ms=prep_ms,
     )
+
+
+def prepare(
+    world: WorldView, params: Params, tuning: Tuning | None = None, planner: str = DEFAULT_PLANNER
+) -> float:
+    """Build, once per world view, what every plan on it reuses -- the free
+    C-space polygons of the reachability check and, on known maps with rules
+    ``ours``, the geodesic grid's clearances and its coarse graph
+    (:mod:`apf_mujoco.planning.corridor`) -- and return the milliseconds it took
+    (about 0 when the view was prepared already). :func:`plan` calls it before
+    its clock starts and reports the time as ``prepare_ms``."""
+    tuning = tuning or Tuning()
+    t0 = time.perf_counter()
+    if planner != "apf" and world.has_geometry:
+        world.free_space(0.0, merge=merge_for(tuning.rules))
+    if (
+        planner != "apf"
+        and tuning.rules == "ours"
+        and tuning.enabled("geodesic_escape")
+        and map_is_known(world)
+    ):
+        prepare_geodesic(world, params, tuning)
+    return (time.perf_counter() - t0) * 1e3
 
 
 _warmed = False
@@ -229,6 +266,8 @@ def warm_up() -> None:
     )
     for name in PLANNERS:
         plan(world, (1.0, 3.0), (5.0, 3.0), Params(), name)
+    # the corridor's kernels (a big map's geodesic search: this one is small)
+    plan(world, (1.0, 3.0), (5.0, 3.0), Params(), tuning=Tuning(geodesic_corridor_cells=1))
     warm_up_sensed()
 
 

@@ -55,6 +55,7 @@ import numpy as np
 
 from apf_mujoco.planning.apf import ApfOutcome, apf_point_sequence, default_step_budget
 from apf_mujoco.planning.escape import Escape, EscapeState, follow_escape
+from apf_mujoco.planning.geodesic import geodesic_way
 from apf_mujoco.planning.moving_obstacles import MIN_HITS, MovingObstacles, evasion
 from apf_mujoco.planning.perception import ObstacleMemory, Scan, _grid_components, scan_obstacles
 from apf_mujoco.planning.planners import PlannerError, PlanResult, finite_point
@@ -216,7 +217,7 @@ class Replanner:
         res = self._update(t0, t, here, g, scan)
         if self.movers is not None and self.tuning.enabled("moving_clearance"):
             res = replace(res, moving=self.movers.seen_now(t))
-        if res.ends_episode or res.reason == "waiting" or not standing_still(res.path, here):
+        if res.ends_episode or res.reason in _NOT_STALLED or not standing_still(res.path, here):
             self._standing_plans = 0
             return res
         self._standing_plans += 1
@@ -293,6 +294,9 @@ class Replanner:
                 return self._result(t0, out, False, "evading", view)
         self._evading = None
         way = seen.way_from(view, here, g)
+        if seen.pending:  # the way is still being searched: drive what is clear, or stand
+            pts = here[None] if way is None else way
+            return self._result(t0, pts, False, "searching", view)
         if way is None and movers_near:  # a moving obstacle closes the way: let it pass
             return self._result(t0, here[None], False, "waiting", view)
         if way is None:
@@ -406,6 +410,10 @@ class Replanner:
         return PlanResult(self.planner, success, reason, path, pts, ms)
 
 
+#: Reasons of plans that stand on purpose (not counted as stalling).
+_NOT_STALLED = ("waiting", "searching")
+
+
 def warm_up_sensed() -> None:
     """Compile the sensed-world kernels once (contour following, point features).
 
@@ -423,6 +431,7 @@ def warm_up_sensed() -> None:
     )
     apf_point_sequence(world, (3.3, 3.0), (6.0, 3.0), Params(), escape=False)
     regression_search(np.array([[3.3, 3.0], [3.3, 4.0], [4.0, 5.0]]), world, 0.2)
+    geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning())  # the seen map's search
     memory = ObstacleMemory()
     memory.update(scan)
     memory.groups()

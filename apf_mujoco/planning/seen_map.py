@@ -23,6 +23,13 @@ APF: where the way from the robot to the goal is one straight line out of
 every seen obstacle's repulsion (clearance >= ``rho0``, eq. (8)), away from the
 points where it left before (:attr:`EscapeState.avoid`).
 
+**Bounded steps.** Making a way settles at most ``tuning.seen_map_step_cells``
+grid cells per control step (a count of work, so runs stay deterministic).
+A search that needs more goes on at the next steps on the map it began with
+(anytime); meanwhile the robot drives what is still clear of the last way
+(:attr:`SeenMapEscape.pending`), or stands. A way found on an earlier map is
+pulled taut on the current one and dropped if that one's walls cut it.
+
 **Completeness.** In a bounded world with static obstacles every escape either
 reaches the goal or sees wall it had not seen (the way runs through free or
 unseen space, and the robot drives it), and there is only so much wall: so a
@@ -43,7 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apf_mujoco.planning.geodesic import geodesic_way
+from apf_mujoco.planning.geodesic import GeodesicField, geodesic_field, way_on
+from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.world import WorldView
 
@@ -86,6 +94,12 @@ class SeenMapEscape:
         self.cut_off_since: float | None = None
         #: Ways computed (the rest of the steps reused one): for the benchmarks.
         self.ways_made = 0
+        #: The last :meth:`way_from` spent its work budget before it found a way
+        #: (it returned what is still clear of the last way, or ``None``).
+        self.pending = False
+        #: Steps that spent the budget so (for the benchmarks).
+        self.pending_steps = 0
+        self._search: GeodesicField | None = None
         self._step = 0
 
     def begin(self) -> None:
@@ -103,15 +117,35 @@ class SeenMapEscape:
         robot is, while it is still clear and the goal has not moved, else a new
         one (``None``: the grid does not connect them)."""
         self._step += 1
+        self.pending = False
         kept = self._kept(view, q, goal)
         if kept is not None:
+            self._search = None
             return kept
-        # the geodesic on the view's shapes and sensed points, unseen space free
-        pts = geodesic_way(view, q, goal, self.params, self.tuning)
+        # the geodesic on the view's shapes and sensed points, unseen space free;
+        # a search that spent its budget at the last step goes on first
+        field = self._search
+        if field is None or float(np.hypot(*(field.goal - goal))) > self.params.step:
+            field = geodesic_field(view, goal, self.params, self.tuning)
+            if field is None:
+                self.way = None
+                return None
+        field.budget = self.tuning.seen_map_step_cells
+        pts = way_on(field, view, q, self.params, self.tuning)
+        if field.exhausted:
+            self._search = field
+            self.pending = True
+            self.pending_steps += 1
+            return self._clear_part(view, q)
+        self._search = None
         self.ways_made += 1
         if pts is None or len(pts) < 2:
             self.way = None
             return None
+        if view.path_clearances(pts).min() < 0.0:  # found on an earlier map, cut now
+            self.way = None
+            self.pending = True
+            return self._clear_part(view, q)
         keep = 1.0 - self.tuning.rs_tolerance_fraction
         floor = keep * np.minimum(view.path_clearances(pts), self.params.D0)
         self.way = SeenWay(pts, floor, np.array(goal, dtype=float), self._step)
@@ -135,6 +169,35 @@ class SeenMapEscape:
         if len(rest) > 1 and bool((view.path_clearances(rest) < way.floor[k + 1 :]).any()):
             return None
         return np.vstack([q[None], rest])
+
+    def _clear_part(self, view: WorldView, q: np.ndarray) -> np.ndarray | None:
+        """The last way from ``q`` up to ``D0`` short of where ``view``'s walls
+        first cut it (``None``: less than a step of it is clear)."""
+        way = self.way
+        if way is None or len(way.points) < 2:
+            return None
+        k, off = _projection(way.points, q)
+        if off > 2.0 * self.params.step:
+            return None
+        pts = np.vstack([q[None], way.points[k + 1 :]])
+        clear = view.path_clearances(pts) >= 0.0
+        if clear.all():
+            return pts
+        n = int(np.argmin(clear))  # segment n (pts[n] -> pts[n + 1]) is cut
+        a, b = pts[n], pts[n + 1]
+        lo, hi = 0.0, 1.0  # the farthest point of it still reached in the clear
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            if view.segment_clearance(a, a + (b - a) * mid) >= 0.0:
+                lo = mid
+            else:
+                hi = mid
+        length = float(np.hypot(*(b - a)))
+        t = max(0.0, lo - self.params.D0 / max(length, 1e-12))
+        out = np.vstack([pts[: n + 1], (a + (b - a) * t)[None]])
+        if polyline_length(out) < self.params.step:
+            return None
+        return out
 
     def may_leave(
         self, view: WorldView, way: np.ndarray, goal: np.ndarray, avoid: np.ndarray

@@ -304,6 +304,11 @@ class WorldView:
         return comp is not None and comp.distance(Point(b)) <= 1e-9
 
 
+def map_is_known(world: WorldView) -> bool:
+    """A known map: obstacle shapes and the border, no sensed points."""
+    return world.has_geometry and world.border and len(world.points) == 0
+
+
 #: How :meth:`WorldView.free_space` merges the grown obstacles.
 MERGES: tuple[str, ...] = ("cascaded", "components")
 

@@ -169,6 +169,21 @@ class EpisodeResult:
     #: How far (degrees) the driven path went round the case's goal, net: a lap
     #: of a wall that encloses it shows as 360 (reason ``wall_lap``).
     goal_winding_deg: float = 0.0
+    #: Wall time (ms) of preparing the map for the first plan (apart from
+    #: ``plan_time_ms``; :func:`apf_mujoco.planning.planners.prepare`).
+    prepare_ms: float = 0.0
+
+    def replan_stats(self) -> dict[str, float | None]:
+        """Median, 95th percentile and maximum of :attr:`replan_times_ms` (ms;
+        ``None`` without replanning)."""
+        t = np.asarray(self.replan_times_ms, dtype=float)
+        if len(t) == 0:
+            return {"median": None, "p95": None, "max": None}
+        return {
+            "median": float(np.median(t)),
+            "p95": float(np.percentile(t, 95)),
+            "max": float(t.max()),
+        }
 
     def to_json_dict(self) -> dict[str, Any]:
         """JSON-ready dict: the SCENARIO.md fields first, then the extras.
@@ -183,6 +198,8 @@ class EpisodeResult:
             "collided": bool(self.collided),
             "path_length": _json_float(self.path_length),
             "plan_time_ms": _json_float(self.plan_time_ms),
+            "prepare_ms": _json_float(self.prepare_ms),
+            "replan_ms": self.replan_stats(),
             "sim_time_s": _json_float(self.sim_time_s),
             "reason": self.reason,
             "path": self.path,
@@ -397,6 +414,7 @@ def _plan_failed(
         collided=False,
         path_length=0.0,
         plan_time_ms=float(plan.plan_time_ms),
+        prepare_ms=float(plan.prepare_ms),
         sim_time_s=0.0,
         reason=plan.reason or "plan_failed",
         path=_points(start),
@@ -540,6 +558,7 @@ class _ClosedLoop:
     ) -> None:
         control_dt = substeps * physics_dt
         self.case, self.scene, self.plan = case, scene, plan
+        self.prepare_ms = float(plan.prepare_ms)
         self.substeps, self.goal_tol = substeps, goal_tol
         self.hook, self.observer = hook, observer
         self.context = dict(scenario=scenario, case=case, scene=scene)
@@ -714,6 +733,7 @@ class _ClosedLoop:
             collided=self.collided,
             path_length=polyline_length(np.asarray(self.driven)),
             plan_time_ms=self.plan_time_ms,
+            prepare_ms=self.prepare_ms,
             sim_time_s=scene.time,
             reason="" if self.success else self.reason,
             path=self.driven,

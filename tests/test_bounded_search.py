@@ -1,0 +1,123 @@
+"""The geodesic search of sensed worlds: in A*'s order (exact, fewer cells) and
+bounded per control step (a work budget, resumed at the next step).
+
+* (the focused search against the plain-Python Dijkstra: tests/test_geodesic.py);
+* it settles a fraction of what Dijkstra's order settles on an open seen map;
+* with a budget, no call settles more cells than it allows, and the search
+  resumed step after step ends with the way of an unbounded one;
+* :class:`SeenMapEscape` drives what is clear of its last way while a new one
+  is searched, and the replanner does not count those steps as stalling.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from apf_mujoco.planning import geodesic
+from apf_mujoco.planning.replanning import Replanner
+from apf_mujoco.planning.scenario import Params, Tuning, scenario_from_dict
+from apf_mujoco.planning.seen_map import SeenMapEscape
+from apf_mujoco.planning.world import WorldView
+
+
+def _seen_view(size=40.0):
+    """A seen map: one wall of sensed points across the middle, the rest unseen."""
+    ys = np.arange(5.0, 35.0, 0.05)
+    pts = np.column_stack([np.full(len(ys), size / 2), ys])
+    return WorldView((size, size), 0.2, points=pts, groups=np.zeros(len(pts), dtype=np.int64))
+
+
+def test_focused_search_settles_a_fraction_of_dijkstras_cells():
+    view = _seen_view()
+    q, g = np.array([10.0, 20.0]), np.array([30.0, 20.0])
+    ways, work = [], []
+    for focused in (True, False):
+        fresh = WorldView(view.size, view.robot_radius, points=view.points, groups=view.groups)
+        field = geodesic.geodesic_field(fresh, g, Params(), Tuning())
+        field.focused = focused  # before its first search: the order is all that differs
+        field._scratch = None
+        way = geodesic.way_on(field, fresh, q, Params(), Tuning())
+        ways.append(way)
+        work.append(field.settled)
+    assert np.allclose(ways[0], ways[1])
+    assert work[0] < 0.5 * work[1], work
+
+
+def test_a_budgeted_search_resumed_gives_the_way_of_an_unbounded_one():
+    view = _seen_view()
+    q, g = np.array([10.0, 20.0]), np.array([30.0, 20.0])
+    free = geodesic.geodesic_way(
+        WorldView(view.size, view.robot_radius, points=view.points, groups=view.groups),
+        q,
+        g,
+        Params(),
+        Tuning(),
+    )
+    field = geodesic.geodesic_field(view, g, Params(), Tuning())
+    budget, rounds = 2000, 0
+    while True:
+        before = field.settled
+        field.budget = budget
+        way = geodesic.way_on(field, view, q, Params(), Tuning())
+        assert field.settled - before <= budget  # a bounded step: a count of work
+        rounds += 1
+        if not field.exhausted:
+            break
+        assert way is None
+    assert rounds > 3
+    assert way is not None and np.allclose(way, free)
+
+
+def test_seen_map_escape_drives_the_clear_part_of_its_way_while_it_searches():
+    view = _seen_view()
+    q, g = np.array([10.0, 20.0]), np.array([30.0, 20.0])
+    esc = SeenMapEscape(Params(), Tuning(seen_map_step_cells=1500))
+    assert esc.way_from(view, q, g) is None and esc.pending  # nothing to drive yet
+    steps = 1
+    while esc.pending:
+        way = esc.way_from(view, q, g)
+        steps += 1
+        assert steps < 500
+    assert way is not None and esc.ways_made == 1 and esc.pending_steps == steps - 1
+    # a wall seen across the way: while the new way is searched, the robot
+    # drives the way up to that wall
+    cut = np.column_stack([np.full(400, 14.0), np.linspace(12.0, 33.0, 400)])
+    pts = np.vstack([view.points, cut])
+    later = WorldView(view.size, 0.2, points=pts, groups=np.zeros(len(pts), dtype=np.int64))
+    part = esc.way_from(later, q, g)
+    assert esc.pending
+    assert part is not None and len(part) >= 2 and np.allclose(part[0], q)
+    assert later.path_clearances(part).min() >= 0.0
+    assert part[:, 0].max() < 14.0
+
+
+def test_searching_steps_are_not_stalling():
+    """With a tiny budget the replanner's seen-map way takes many control steps
+    to find; the robot stands or drives meanwhile, and the episode does not end
+    as ``stalled`` for it."""
+    scn = scenario_from_dict(
+        {
+            "format": 1,
+            "name": "bounded",
+            "world": {"size": [40, 40]},
+            "robot": {"radius": 0.2},
+            "obstacles": [{"type": "box", "center": [20, 20], "size": [0.3, 30]}],
+            "cases": [{"name": "c", "start": [18, 20], "goal": [30, 20], "knowledge": "unknown"}],
+            "tuning": {"seen_map_step_cells": 300, "stall_steps": 5},
+        }
+    )
+    from apf_mujoco.planning.perception import simulate_scan
+
+    case = scn.cases[0]
+    rp = Replanner(scn, case, "improved-apf-rs", tuning=scn.tuning)
+    q = np.array(case.start, dtype=float)
+    reasons = []
+    for k in range(200):
+        scan = simulate_scan(q, scn.obstacles, scn.sensing.range, scn.sensing.rays)
+        res = rp.update(k * 0.05, q, case.goal, scan)
+        assert not res.ends_episode, res.reason
+        reasons.append(res.reason)
+        if len(res.path) > 1:
+            step = res.path[1] - q
+            q = q + step * min(1.0, 0.05 / max(float(np.hypot(*step)), 1e-9))
+    assert reasons.count("searching") > 5

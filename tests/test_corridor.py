@@ -1,0 +1,165 @@
+"""The corridor of the geodesic search (:mod:`apf_mujoco.planning.corridor`) and
+the map's preparation: the coarse graph connects exactly what the grid
+connects, the search in the corridor finds the way the whole-grid search finds
+at a fraction of the work, and the per-cell arrays shared by the goals of one
+map never leak one goal's search into another's."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from apf_mujoco.bench.families import family_scenario
+from apf_mujoco.planning import corridor, geodesic
+from apf_mujoco.planning.geometry import polyline_length
+from apf_mujoco.planning.planners import plan, prepare
+from apf_mujoco.planning.scenario import Box, Params, Tuning
+from apf_mujoco.planning.world import WorldView
+
+scipy_ndimage = pytest.importorskip("scipy.ndimage")
+
+
+def _padded(free: np.ndarray) -> np.ndarray:
+    clr = np.where(free, 0.2, -1.0)
+    return np.pad(clr, geodesic._PAD, constant_values=-np.inf)
+
+
+def _coarse_components(graph: corridor.CoarseGraph) -> np.ndarray:
+    """The connected component of every piece (BFS over the CSR graph)."""
+    comp = np.full(graph.n_pieces, -1)
+    k = 0
+    for s in range(graph.n_pieces):
+        if comp[s] >= 0:
+            continue
+        comp[s] = k
+        stack = [s]
+        while stack:
+            v = stack.pop()
+            for u in graph.indices[graph.indptr[v] : graph.indptr[v + 1]]:
+                if comp[u] < 0:
+                    comp[u] = k
+                    stack.append(int(u))
+        k += 1
+    return comp
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_coarse_graph_connects_exactly_what_the_grid_connects(seed):
+    rng = np.random.default_rng(seed)
+    ny, nx = rng.integers(5, 70, size=2)
+    free = rng.random((ny, nx)) > rng.uniform(0.2, 0.55)
+    block = int(rng.integers(2, 9))
+    graph = corridor.coarse_graph(_padded(free), 0.0, geodesic._PAD, 0.1, 0.2, 1.0, block)
+    fine, _ = scipy_ndimage.label(free)  # 4-neighbours, as the fine moves connect
+    lab = graph.label.reshape(ny + 2 * geodesic._PAD, nx + 2 * geodesic._PAD)
+    lab = lab[geodesic._PAD : -geodesic._PAD, geodesic._PAD : -geodesic._PAD]
+    assert np.array_equal(lab >= 0, free)
+    coarse = _coarse_components(graph)[lab[free]]
+    # the same partition of the free cells: a bijection between component ids
+    pairs = np.unique(np.column_stack([fine[free], coarse]), axis=0)
+    assert len(pairs) == len(np.unique(fine[free])) == len(np.unique(coarse))
+    # every piece lies in one block
+    j, i = np.nonzero(free)
+    blocks = (j // block) * 1000 + i // block
+    per_piece = np.unique(np.column_stack([lab[free], blocks]), axis=0)
+    assert len(per_piece) == graph.n_pieces
+    assert np.all(graph.weights > 0)
+
+
+def _rooms_world():
+    scn = family_scenario("rooms", size=50.0, seed=3, n_cases=3)
+    return scn, WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+
+
+def test_the_corridor_finds_the_same_way_for_a_fraction_of_the_work():
+    """On a 50 m office floor (250 000 cells) the way from each case's start to
+    its goal is the same length, within 1 %, with the corridor as over the
+    whole grid; the corridor's search settles under half the cells."""
+    scn, world = _rooms_world()
+    on = Tuning()
+    off = Tuning(without=frozenset({"geodesic_corridor"}))
+    assert geodesic.uses_corridor(world, on) and not geodesic.uses_corridor(world, off)
+    for case in scn.cases:
+        ways, work = [], []
+        for tuning in (on, off):
+            fresh = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+            way = geodesic.geodesic_way(fresh, case.start, case.goal, Params(), tuning)
+            assert way is not None
+            assert fresh.path_clearances(way).min() >= 0.0
+            ways.append(polyline_length(way))
+            (field,) = [f for f in fresh.memo("geodesic").values() if f is not None]
+            work.append(field.settled)
+        assert ways[0] == pytest.approx(ways[1], rel=0.01), case.name
+        assert work[0] < 0.5 * work[1], (case.name, work)
+
+
+def test_plans_with_and_without_the_corridor_agree():
+    scn, world = _rooms_world()
+    prepare(world, scn.params, scn.tuning)
+    off = dataclasses.replace(scn.tuning, without=frozenset({"geodesic_corridor"}))
+    for case in scn.cases:
+        a = plan(world, case.start, case.goal, scn.params, "improved-apf-rs", scn.tuning)
+        b = plan(world, case.start, case.goal, scn.params, "improved-apf-rs", off)
+        assert a.success and b.success
+        assert a.path_length == pytest.approx(b.path_length, rel=0.02)
+        assert world.path_clearances(a.path).min() >= 0.0
+
+
+def test_small_maps_search_the_whole_grid():
+    """Below ``tuning.geodesic_corridor_cells`` the search is the plain one
+    (the paths of small maps do not change)."""
+    world = WorldView.from_shapes((20.0, 20.0), 0.2, [Box((10.0, 10.0), (6.0, 0.3))])
+    assert not geodesic.uses_corridor(world, Tuning())
+    field = geodesic.geodesic_field(world, (10.0, 5.0), Params(), Tuning())
+    assert field is not None and field.corridor is None
+    small = Tuning(geodesic_corridor_cells=1000)
+    assert geodesic.uses_corridor(world, small)
+
+
+@pytest.mark.parametrize("corridor_on", [True, False])
+def test_fields_of_several_goals_share_the_arrays_without_mixing_them(corridor_on):
+    """Three goals on one map, asked in turn with two sets of per-cell arrays
+    between them: every answer equals that of a field with arrays of its own
+    (and, with the corridor, the same corridor)."""
+    world = WorldView.from_shapes(
+        (30.0, 30.0), 0.2, [Box((15.0, 15.0), (20.0, 0.3)), Box((8.0, 22.0), (0.3, 12.0))]
+    )
+    tuning = Tuning(geodesic_corridor_cells=1000 if corridor_on else 10**6)
+    goals = [(15.0, 5.0), (25.0, 25.0), (3.0, 27.0)]
+    shared = [geodesic.geodesic_field(world, g, Params(), tuning) for g in goals]
+    assert all(f is not None for f in shared)
+    assert shared[0]._pool is shared[1]._pool is shared[2]._pool
+    assert len(shared[0]._pool.sets) <= 2
+    rng = np.random.default_rng(0)
+    free = np.flatnonzero(shared[0].free.ravel())
+    for _ in range(12):
+        k = int(rng.integers(3))
+        cells = rng.choice(free, size=5, replace=False)
+        shared[k].settle(cells)
+        alone = WorldView.from_shapes(world.size, world.robot_radius, world.boxes)
+        ref = geodesic.geodesic_field(alone, goals[k], Params(), tuning)
+        if corridor_on:
+            ref.corridor.widen(shared[k].corridor._asked)
+            assert np.array_equal(ref.corridor.allowed, shared[k].corridor.allowed)
+        ref.settle(cells)
+        np.testing.assert_array_equal(shared[k].distances(cells), ref.distances(cells))
+    assert len(shared[0]._pool.sets) == 2
+
+
+def test_prepare_builds_the_map_once():
+    scn, world = _rooms_world()
+    first = prepare(world, scn.params, scn.tuning)
+    graph = world.memo("coarse_graph")
+    grid = world.memo("clearance_grid")
+    assert first > 0.0 and len(graph) == 1 and len(grid) == 1
+    built = next(iter(graph.values()))
+    case = scn.cases[0]
+    res = plan(world, case.start, case.goal, scn.params, "improved-apf-rs", scn.tuning)
+    assert res.success
+    assert list(world.memo("coarse_graph").values()) == [built]  # reused, not rebuilt
+    # a fresh view is prepared by its first plan, and says so apart from the plan time
+    fresh = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+    res = plan(fresh, case.start, case.goal, scn.params, "improved-apf-rs", scn.tuning)
+    assert res.prepare_ms > 0.0 and len(fresh.memo("coarse_graph")) == 1
