@@ -27,6 +27,20 @@ def _seen_view(size=40.0):
     return WorldView((size, size), 0.2, points=pts, groups=np.zeros(len(pts), dtype=np.int64))
 
 
+def test_big_seen_maps_are_searched_in_a_star_order_small_ones_as_before():
+    """A* only where the grid is big: on smaller seen maps the plain search
+    keeps the ways it always gave (its ties broken the same way)."""
+    big = _seen_view(40.0)  # 160 000 cells
+    small = WorldView((20.0, 20.0), 0.2, points=big.points[:50], groups=big.groups[:50])
+    assert geodesic.uses_focused_search(big, Tuning())
+    assert not geodesic.uses_focused_search(small, Tuning())
+    known = WorldView.from_shapes((40.0, 40.0), 0.2, [])
+    assert not geodesic.uses_focused_search(known, Tuning())
+    g = (30.0, 20.0)
+    assert geodesic.geodesic_field(big, g, Params(), Tuning()).focused
+    assert not geodesic.geodesic_field(small, (15.0, 15.0), Params(), Tuning()).focused
+
+
 def test_focused_search_settles_a_fraction_of_dijkstras_cells():
     view = _seen_view()
     q, g = np.array([10.0, 20.0]), np.array([30.0, 20.0])

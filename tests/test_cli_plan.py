@@ -32,10 +32,12 @@ def test_plan_writes_results_json_and_exits_0(tmp_path, capsys):
     assert code == 0
     text = capsys.readouterr().out
     assert "c1" in text and "c3" in text and "2/2 cases" in text
+    assert "plan ms" in text and "prep ms" in text  # the map's preparation apart
     rows = json.loads(out.read_text())
     assert [r["case"] for r in rows] == ["c1", "c3"]
     for r in rows:
         assert r.keys() >= RESULT_FIELDS
+        assert isinstance(r["prepare_ms"], float) and r["prepare_ms"] >= 0.0
         assert r["success"] is True and r["collided"] is False and r["reason"] == ""
         assert r["path"][0] == pytest.approx(list(scenario.case(r["case"]).start))
         assert r["path_length"] > 0
@@ -118,6 +120,9 @@ def test_run_drives_in_mujoco_and_writes_results(tmp_path, capsys):
     assert row.keys() >= RESULT_FIELDS
     assert row["success"] is True and row["collided"] is False
     assert row["sim_time_s"] > 0 and row["path_length"] > 8.0
+    # a static known case is planned once: no replanning figures
+    assert row["replan_ms"] == {"median": None, "p95": None, "max": None}
+    assert row["prepare_ms"] >= 0.0
     assert "1/1 cases reached the target" in capsys.readouterr().out
 
 

@@ -172,3 +172,18 @@ def test_episodes_are_deterministic_and_checked():
     assert a.min_clearance == b.min_clearance
     with pytest.raises(ValueError, match="whole number"):
         run_episode(scn, case, physics_dt=0.003, control_hz=20.0)
+
+
+def test_replanning_episode_reports_its_step_times():
+    """A run that replans every control step reports the median, 95th
+    percentile and maximum of its per-step planning times in its JSON."""
+    scn = example_scenario("dynamic")
+    case = next(c for c in scn.cases if c.knowledge == "unknown")
+    res = run_episode(scn, dataclasses.replace(case, time_limit=3.0))
+    t = np.asarray(res.replan_times_ms)
+    assert len(t) == res.n_control_steps > 10
+    stats = res.to_json_dict()["replan_ms"]
+    assert stats["median"] == pytest.approx(float(np.median(t)))
+    assert stats["p95"] == pytest.approx(float(np.percentile(t, 95)))
+    assert stats["max"] == pytest.approx(float(t.max()))
+    assert stats["median"] <= stats["p95"] <= stats["max"]

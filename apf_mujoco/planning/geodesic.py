@@ -726,6 +726,20 @@ _POOLS: dict[int, _ScratchPool] = {}
 _POOLS_KEPT = 2
 
 
+def _big_grid(world: WorldView, tuning: Tuning) -> bool:
+    """A grid of more than ``tuning.geodesic_corridor_cells`` cells: there the
+    searches are shaped for speed (a corridor on known maps, A*'s order on
+    seen maps); smaller grids keep the plain search, and their ways."""
+    _, nx, ny = _grid_shape(world, tuning)
+    return nx * ny > tuning.geodesic_corridor_cells
+
+
+def uses_focused_search(world: WorldView, tuning: Tuning) -> bool:
+    """Whether the geodesic searches of ``world`` run in A*'s order
+    (:func:`_focused_search`): on big grids of views with sensed points."""
+    return len(world.points) > 0 and _big_grid(world, tuning)
+
+
 def uses_corridor(world: WorldView, tuning: Tuning) -> bool:
     """Whether the geodesic searches of ``world`` keep to a corridor
     (:mod:`apf_mujoco.planning.corridor`): on known maps whose grid has more
@@ -733,8 +747,7 @@ def uses_corridor(world: WorldView, tuning: Tuning) -> bool:
     is switched off."""
     if not tuning.enabled("geodesic_corridor") or len(world.points):
         return False
-    _, nx, ny = _grid_shape(world, tuning)
-    return nx * ny > tuning.geodesic_corridor_cells
+    return _big_grid(world, tuning)
 
 
 def map_graph(world: WorldView, params: Params, tuning: Tuning) -> CoarseGraph:
@@ -787,10 +800,10 @@ def geodesic_field(
     field = None
     if len(seeds):
         graph = map_graph(world, params, tuning) if corridor else None
-        # sensed views (a seen map: mostly unseen, so open, space) in A*'s order
+        # big seen maps (mostly unseen, so open, space) in A*'s order
         field = GeodesicField(
             g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
-            _pool(clr.size), focused=len(world.points) > 0,
+            _pool(clr.size), focused=uses_focused_search(world, tuning),
         )  # fmt: skip
     memo[key] = field
     while len(memo) > _FIELDS_KEPT:  # each holds some 25 bytes per cell

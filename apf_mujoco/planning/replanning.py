@@ -431,7 +431,9 @@ def warm_up_sensed() -> None:
     )
     apf_point_sequence(world, (3.3, 3.0), (6.0, 3.0), Params(), escape=False)
     regression_search(np.array([[3.3, 3.0], [3.3, 4.0], [4.0, 5.0]]), world, 0.2)
-    geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning())  # the seen map's search
+    # the seen map's search: in A*'s order (big grids; this one is small) and plain
+    geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning(geodesic_corridor_cells=1))
+    geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning())
     memory = ObstacleMemory()
     memory.update(scan)
     memory.groups()

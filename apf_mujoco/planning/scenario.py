@@ -466,9 +466,9 @@ class Tuning:
     #: Rules "ours", sensed worlds (:mod:`apf_mujoco.planning.seen_map`): the way
     #: on the map seen so far is made anew at least every this many control steps ...
     seen_map_refresh_steps: int = 40
-    #: ... a way is searched for at most this many grid cells per control step
-    #: (then the search goes on at the next step: a bounded step) ...
-    seen_map_step_cells: int = 60_000
+    #: ... on big grids (over ``geodesic_corridor_cells``) a way is searched for
+    #: at most this many cells per control step (then on at the next step) ...
+    seen_map_step_cells: int = 40_000
     #: ... and a goal the seen map cuts off for this long (s) is unreachable.
     unreachable_after_s: float = 3.0
 
@@ -487,8 +487,9 @@ class Tuning:
     #: measured on; coarser in big worlds (at most ``geodesic_max_cells`` cells).
     geodesic_cell: float = 0.1
     geodesic_max_cells: int = 1_000_000
-    #: A grid of more cells than this keeps each search to a corridor found on a
-    #: coarse graph of the map (:mod:`apf_mujoco.planning.corridor`).
+    #: On a grid of more cells than this each search keeps to a corridor found on
+    #: a coarse graph of a known map (:mod:`apf_mujoco.planning.corridor`), and
+    #: runs in A*'s order on a map seen so far; smaller grids search it all.
     geodesic_corridor_cells: int = 100_000
     #: The geodesic's price of going closer than D0 to a wall: a move at
     #: clearance ``c < D0`` costs ``1 + clearance_cost * (D0 - c) / D0`` times its length.

@@ -23,8 +23,10 @@ APF: where the way from the robot to the goal is one straight line out of
 every seen obstacle's repulsion (clearance >= ``rho0``, eq. (8)), away from the
 points where it left before (:attr:`EscapeState.avoid`).
 
-**Bounded steps.** Making a way settles at most ``tuning.seen_map_step_cells``
-grid cells per control step (a count of work, so runs stay deterministic).
+**Bounded steps.** On grids of more than ``tuning.geodesic_corridor_cells``
+cells (searched in A*'s order) making a way settles at most
+``tuning.seen_map_step_cells`` cells per control step (a count of work, so
+runs stay deterministic; smaller grids are searched whole in one step).
 A search that needs more goes on at the next steps on the map it began with
 (anytime); meanwhile the robot drives what is still clear of the last way
 (:attr:`SeenMapEscape.pending`), or stands. A way found on an earlier map is
