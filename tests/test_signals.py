@@ -33,9 +33,16 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        # SIGINT is not inherited as ignored from a shell running us in the background
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        preexec_fn=_default_signals,
     )
+
+
+def _default_signals() -> None:
+    """In the child: the signals at their default, whatever this run inherited
+    (a shell running us in the background ignores SIGINT, ``nohup`` SIGHUP, and
+    the CLI keeps a signal ignored that it finds ignored)."""
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
 
 
 def _children(pid: int) -> set[int]:

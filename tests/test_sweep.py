@@ -380,7 +380,13 @@ def test_ctrl_c_keeps_complete_lines_and_ends_the_pool(reference, tmp_path):
     argv = [sys.executable, "-m", "apf_mujoco", "sweep", "--out", str(out), "--sizes", "12"]
     argv += ["--seeds", "0:200", "--cases", "1", "--jobs", "2", "--no-progress"]
     proc = subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        # SIGINT at its default, even where this run inherited it ignored (a
+        # shell's background job): the sweep keeps an ignored signal ignored
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 90
