@@ -131,6 +131,7 @@ def test_fields_of_several_goals_share_the_arrays_without_mixing_them(corridor_o
     shared = [geodesic.geodesic_field(world, g, Params(), tuning) for g in goals]
     assert all(f is not None for f in shared)
     assert shared[0]._pool is shared[1]._pool is shared[2]._pool
+    shared[0]._pool.size = 2  # fewer sets than goals: they are taken back and forth
     assert len(shared[0]._pool.sets) <= 2
     rng = np.random.default_rng(0)
     free = np.flatnonzero(shared[0].free.ravel())

@@ -236,6 +236,9 @@ def _move_cost(clr, margin, D0, cost, c, cc, via1, via2, length, fc):
     return length * (fc + _cost_factor(clr[cc], D0, cost))
 
 
+#: Cells of search arrays a pool keeps per grid size (some 25 bytes each).
+_POOL_CELLS = 2_000_000
+
 #: Slots of the bucket queue's ring: a move spans at most 5 buckets (see :func:`_search`).
 _SLOTS = 8
 
@@ -390,15 +393,17 @@ class _Scratch:
 class _ScratchPool:
     """A grid's per-cell arrays, reused by the fields of its goals: a million
     cells take some 25 MB, and filling fresh memory costs more than a search
-    in a corridor. The fields of the ``size`` goals used last keep theirs."""
+    in a corridor. The fields of the ``size`` goals used last keep theirs
+    (default: as many as :data:`_POOL_CELLS` cells hold, 2 to 16)."""
 
-    def __init__(self, n: int, size: int = 2) -> None:
-        self.n, self.size = n, size
+    def __init__(self, n: int, size: int | None = None) -> None:
+        self.n = n
+        self.size = size if size is not None else max(2, min(16, _POOL_CELLS // max(n, 1)))
         self.sets: list[_Scratch] = []
 
     def reserve(self) -> None:
-        """Allocate every set now (a map's preparation), not at the first searches."""
-        while len(self.sets) < self.size:
+        """Allocate two sets now (a map's preparation), not at the first searches."""
+        while len(self.sets) < min(self.size, 2):
             self.sets.append(_Scratch(self.n))
 
     def acquire(self, field: GeodesicField) -> _Scratch:
@@ -413,7 +418,7 @@ class _ScratchPool:
             s = self.sets.pop(0)
             if s.owner is not None:
                 s.clear(s.owner._touched())
-                s.owner._scratch = None
+                s.owner._release()
         s.owner = field
         self.sets.append(s)
         return s
@@ -502,6 +507,14 @@ class GeodesicField:
         elif self._pool.sets[-1] is not s:
             self._pool.used(s)
         return s
+
+    def _release(self) -> None:
+        """Give the per-cell arrays back (another field took them), and the queue
+        with them: the next question starts the search over."""
+        self._scratch = None
+        self._e_node = np.zeros(0, dtype=np.int64)
+        self._e_next = self._hk = self._hv = None
+        self._state = np.zeros(3, dtype=np.int64)
 
     def _touched(self) -> np.ndarray:
         """Every cell whose distance this search has set (the queue's entries)."""
@@ -806,13 +819,13 @@ def geodesic_field(
             _pool(clr.size), focused=uses_focused_search(world, tuning),
         )  # fmt: skip
     memo[key] = field
-    while len(memo) > _FIELDS_KEPT:  # each holds some 25 bytes per cell
+    while len(memo) > _FIELDS_KEPT:  # small: the per-cell arrays are the pool's
         memo.pop(next(iter(memo)))
     return field
 
 
 #: Fields (goals) kept per world view.
-_FIELDS_KEPT = 4
+_FIELDS_KEPT = 16
 
 
 def geodesic_way(
