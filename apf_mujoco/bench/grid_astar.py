@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apf_mujoco.extras import require
+from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.world import WorldView
 
 __all__ = [
@@ -94,12 +95,6 @@ class GridPath:
     length: float
     query_ms: float
     found: bool
-
-
-def _polyline_length(path: np.ndarray) -> float:
-    if len(path) < 2:
-        return 0.0
-    return float(np.sum(np.hypot(*np.diff(path, axis=0).T)))
 
 
 def _cell_of(free: np.ndarray, h: float, p: np.ndarray) -> tuple[int, int] | None:
@@ -166,7 +161,7 @@ def grid_astar(
     pts[1:-1, 1] = (cells[:, 0] + 0.5) * h
     pts[-1] = g
     ms = (time.perf_counter() - t0) * 1e3
-    return GridPath(pts, _polyline_length(pts), ms, True)
+    return GridPath(pts, polyline_length(pts), ms, True)
 
 
 def _in_sight(world: WorldView, a: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -267,7 +262,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{res.query_ms:.1f} ms"
         )
         print(
-            f"  smoothed path: {len(smooth):6d} points, {_polyline_length(smooth):8.2f} m, "
+            f"  smoothed path: {len(smooth):6d} points, {polyline_length(smooth):8.2f} m, "
             f"{smooth_ms:.1f} ms, clearance {clear:+.3f} m ({verdict})"
         )
 

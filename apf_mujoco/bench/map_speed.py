@@ -53,14 +53,15 @@ import resource
 import statistics
 import sys
 import time
-import zlib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from apf_mujoco.bench.families import FAMILIES, MAX_SIZE, MIN_SIZE, family_scenario
+from apf_mujoco.bench.family_benchmark import _seed as family_seed
 from apf_mujoco.bench.random_worlds import GenerationError
+from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.scenario import Scenario
 from apf_mujoco.planning.world import WorldView
 
@@ -76,11 +77,6 @@ ARRIVED = 0.05
 
 
 # ------------------------------------------------------------------------ helpers
-
-
-def _length(path: np.ndarray) -> float:
-    pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    return float(np.sum(np.hypot(*np.diff(pts, axis=0).T))) if len(pts) > 1 else 0.0
 
 
 def _median(xs: Sequence[float]) -> float:
@@ -102,10 +98,6 @@ def _ratio(length: float, opt: float) -> float:
     if math.isfinite(length) and math.isfinite(opt) and opt > 0:
         return length / opt
     return math.nan
-
-
-def _seed(*parts: object) -> int:
-    return zlib.crc32(repr(parts).encode()) & 0x7FFFFFFF
 
 
 def _peak_rss_mb() -> float:
@@ -292,7 +284,7 @@ def _world(
                     raw_length_m=gp.length,
                     smooth_ms=smooth_ms,
                     smooth_points=len(smooth),
-                    smooth_length_m=_length(smooth),
+                    smooth_length_m=polyline_length(smooth),
                     smooth_valid=bool(ok),
                     smooth_reason=why,
                     smooth_clearance_m=clear,
@@ -312,7 +304,7 @@ def _world(
                 planner="RRTConnect",
                 clearance=c,
                 time_limit=ompl_time_limit,
-                seed=_seed(family, float(size), int(seed), rec["case"], "RRTConnect"),
+                seed=family_seed(family, float(size), int(seed), rec["case"], "RRTConnect"),
             )
             ok, why = False, str(peer.status).lower().replace(" ", "_")
             if peer.success:
@@ -321,7 +313,7 @@ def _world(
                 "claimed": bool(peer.success),
                 "success": bool(ok),
                 "reason": "" if ok else why,
-                "length_m": _length(peer.path) if ok else math.nan,
+                "length_m": polyline_length(peer.path) if ok else math.nan,
                 "ms": float(peer.plan_time_ms),
                 "clearance_m": c,
             }

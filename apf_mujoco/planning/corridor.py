@@ -64,14 +64,6 @@ CORRIDOR_MARGIN_BLOCKS = 1.0
 CORRIDOR_RINGS = 1
 
 
-@njit(cache=True, inline="always")
-def _factor(c, D0, cost):
-    """:func:`apf_mujoco.planning.geodesic._cost_factor` (kept equal by a test)."""
-    if c >= D0:
-        return 1.0
-    return 1.0 + cost * min((D0 - c) / D0, 1.0)
-
-
 @njit(cache=True)
 def _label_pieces(clr, margin, pad, s, h):
     """The free cells' pieces per block: the piece of every padded cell (-1:
@@ -289,7 +281,8 @@ def coarse_graph(
     if len(a):
         key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
         a, b = np.divmod(key, n)
-    f = np.array([_factor(float(c), D0, cost) for c in best]) if n else np.zeros(0)
+    # the clearance cost factor of each piece at its best cell (that of the fine search)
+    f = np.where(best >= D0, 1.0, 1.0 + cost * np.minimum((D0 - best) / D0, 1.0))
     w = np.hypot(cx[a] - cx[b], cy[a] - cy[b]) * 0.5 * (f[a] + f[b])
     src = np.concatenate([a, b])
     dst = np.concatenate([b, a])

@@ -236,9 +236,6 @@ def _move_cost(clr, margin, D0, cost, c, cc, via1, via2, length, fc):
     return length * (fc + _cost_factor(clr[cc], D0, cost))
 
 
-#: Cells of search arrays a pool keeps per grid size (some 25 bytes each).
-_POOL_CELLS = 2_000_000
-
 #: Slots of the bucket queue's ring: a move spans at most 5 buckets (see :func:`_search`).
 _SLOTS = 8
 
@@ -367,6 +364,9 @@ def _near_cells(px, py, radius, clr, pad, margin, h, w, min_clear):
     return cells[:m], dists[:m]
 
 
+#: The piece labels and corridor of a search without a corridor (never read).
+_NO_CORRIDOR = (np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.bool_))
+
 #: The padding of the search grid (a knight's move reaches 2 cells out): no bounds checks.
 _PAD = 2
 
@@ -388,6 +388,10 @@ class _Scratch:
         """Undo a search that set the distances of ``touched`` (and no others)."""
         self.dist[touched] = np.inf
         self.done[touched] = False
+
+
+#: Cells of search arrays a pool keeps per grid size (some 25 bytes each).
+_POOL_CELLS = 2_000_000
 
 
 class _ScratchPool:
@@ -481,16 +485,12 @@ class GeodesicField:
             # the seeds' pieces, at the way through their nearest seed cell
             d = self._seed_dist[ok] + np.hypot(*(centres - self.centres(seeds[ok])).T)
             self.corridor = Corridor(graph, pieces[ok].astype(np.int64), d)
-        self._no_corridor = (np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.bool_))
         self.focused = bool(focused) and graph is None
         #: Focused searches: cells the search may still settle before it stops
         #: for now (``None``: no budget), and whether it stopped so, unfinished
         #: (asked again, it goes on where it stopped).
         self.budget: int | None = None
         self.exhausted = False
-
-        #: How often the search was begun anew for a wider corridor.
-        self.restarts = 0
         self._pool = pool if pool is not None else _ScratchPool(self._clr_flat.shape[0])
         self._scratch: _Scratch | None = None
         self._e_node = np.zeros(0, dtype=np.int64)
@@ -521,9 +521,8 @@ class GeodesicField:
         return self._e_node[: self._state[1]]
 
     def _reset(self) -> None:
-        """Nothing settled any more: the seeds in the queue."""
-        s = self._arrays()
-        s.clear(self._touched())
+        """Nothing settled any more (this field holds its arrays): the seeds in the queue."""
+        self._scratch.clear(self._touched())
         self._start()
 
     def _start(self) -> None:
@@ -567,7 +566,6 @@ class GeodesicField:
             return
         self.corridor.widen(pieces)
         if self._scratch is not None and self._scratch.owner is self and self._settled:
-            self.restarts += 1
             self._reset()
 
     @property
@@ -613,14 +611,14 @@ class GeodesicField:
         if int(np.count_nonzero(~sc.done[targets])) <= allowed:
             return
         sc.stamp += 1
-        delta, via1, via2, length = self._tables
-        if self.corridor is None:
-            piece, corridor = self._no_corridor
-        else:
-            piece, corridor = self.corridor.graph.label, self.corridor.allowed
         if self.focused:
             self._settled += self._settle_focused(sc, targets, allowed, bound)
             return
+        delta, via1, via2, length = self._tables
+        if self.corridor is None:
+            piece, corridor = _NO_CORRIDOR
+        else:
+            piece, corridor = self.corridor.graph.label, self.corridor.allowed
         self._e_node, self._e_next, settled = _search(
             self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
             self._head, self._e_node, self._e_next, self._state, delta, via1, via2, length,

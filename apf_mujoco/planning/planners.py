@@ -233,14 +233,11 @@ def prepare(
     its clock starts and reports the time as ``prepare_ms``."""
     tuning = tuning or Tuning()
     t0 = time.perf_counter()
-    if planner != "apf" and world.has_geometry:
+    if planner == "apf":  # the baseline neither checks reachability nor escapes
+        return 0.0
+    if world.has_geometry:
         world.free_space(0.0, merge=merge_for(tuning.rules))
-    if (
-        planner != "apf"
-        and tuning.rules == "ours"
-        and tuning.enabled("geodesic_escape")
-        and map_is_known(world)
-    ):
+    if tuning.rules == "ours" and tuning.enabled("geodesic_escape") and map_is_known(world):
         prepare_geodesic(world, params, tuning)
     return (time.perf_counter() - t0) * 1e3
 

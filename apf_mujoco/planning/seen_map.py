@@ -132,7 +132,8 @@ class SeenMapEscape:
             if field is None:
                 self.way = None
                 return None
-        field.budget = self.tuning.seen_map_step_cells
+        if field.focused:  # big grids: a bounded step (small ones are searched whole)
+            field.budget = self.tuning.seen_map_step_cells
         pts = way_on(field, view, q, self.params, self.tuning)
         if field.exhausted:
             self._search = field
