@@ -85,6 +85,14 @@ def main() -> None:
         f"scenario: {scn.name}, {len(scn.cases)} cases; per case and planner: the first plan, "
         f"{args.cold_repeat} cold, {args.repeat} warm\n"
     )
+    opt, rows = _measure(scn, args.repeat, args.cold_repeat)
+    _print_cases(rows, opt)
+    _print_summary(rows, opt)
+    print(f"load average at the end: {_load()}")
+
+
+def _measure(scn, repeat: int, cold_repeat: int) -> tuple[dict[str, float], dict[str, list[dict]]]:
+    """Per case: the optimum; per planner and case: the first, cold and warm plan times."""
     order = [HEADLINE, *(p for p in PLANNERS if p != HEADLINE)]
     first: dict[tuple[str, str], float] = {}
     for case in scn.cases:  # the first pass: nothing of these cases planned before
@@ -98,11 +106,11 @@ def main() -> None:
         for p in PLANNERS:
             res = _plan(scn, world, case, p)  # prepares the shared view (polygons built)
             cold, warm = [], []
-            for i in range(max(args.repeat, args.cold_repeat)):  # interleaved: same load
-                if i < args.cold_repeat:
+            for i in range(max(repeat, cold_repeat)):  # interleaved: same load
+                if i < cold_repeat:
                     fresh = _fresh(scn)  # made outside the timing; its polygons inside
                     cold.append(_timed(lambda c=case, p=p, w=fresh: _plan(scn, w, c, p))[1])
-                if i < args.repeat:
+                if i < repeat:
                     warm.append(_timed(lambda c=case, p=p: _plan(scn, world, c, p))[1])
             rows[p].append(
                 {
@@ -114,7 +122,10 @@ def main() -> None:
                     "first": first[case.name, p],
                 }
             )
+    return opt, rows
 
+
+def _print_cases(rows: dict[str, list[dict]], opt: dict[str, float]) -> None:
     for p in PLANNERS:
         print(f"{p}: per case (ms: warm median, cold median, first plan)")
         print(
@@ -131,6 +142,8 @@ def main() -> None:
             )
         print()
 
+
+def _print_summary(rows: dict[str, list[dict]], opt: dict[str, float]) -> None:
     print("summary (ratio = length / optimum; times in ms)")
     print("  success; mean over successful cases of length m and of ratio; max over them of ratio")
     print("  warm and cold: median / mean / max over cases of the per-case medians")
@@ -162,7 +175,6 @@ def main() -> None:
         what = "first plan (one plan)" if key == "first" else f"{key} (per-case median)"
         verdict = "met" if not over else f"NOT met ({', '.join(over)})"
         print(f"  {what:<23}: max over cases {worst:.3f} ms -> {verdict}")
-    print(f"load average at the end: {_load()}")
 
 
 if __name__ == "__main__":

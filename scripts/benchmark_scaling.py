@@ -3,7 +3,7 @@
 The compiled kernels (:mod:`apf_mujoco.planning.geometry`) answer each query
 from a uniform grid of the obstacles, so a query costs time in proportion to
 the obstacles near it. This measures, in one run and side by side, the index
-and the plain loops over all obstacles (``geometry.USE_INDEX`` off, the
+and the plain loops over all obstacles (``packed_world.USE_INDEX`` off, the
 kernels as they were before the index), on the same worlds and cases -- and
 checks that both give the same paths, to the bit:
 
@@ -64,7 +64,7 @@ from apf_mujoco.bench.map_speed import map_speed_markdown, run_map_speed
 from apf_mujoco.bench.random_worlds import GenerationError, random_scenario
 from apf_mujoco.bench.scenario_writer import shape_to_dict
 from apf_mujoco.output import write_json
-from apf_mujoco.planning import geometry
+from apf_mujoco.planning import packed_world
 from apf_mujoco.planning.perception import simulate_scan
 from apf_mujoco.planning.planners import plan, warm_up
 from apf_mujoco.planning.replanning import Replanner
@@ -90,12 +90,12 @@ def forest(seed: int, n: int, size: float) -> list[Box | Cylinder]:
 
 def build(size: Sequence[float], shapes, *, index: bool, border: bool = True) -> WorldView:
     """A world view with the kernels' index on or off."""
-    old = geometry.USE_INDEX
-    geometry.USE_INDEX = index
+    old = packed_world.USE_INDEX
+    packed_world.USE_INDEX = index
     try:
         return WorldView.from_shapes(tuple(size), ROBOT_RADIUS, shapes, border=border)
     finally:
-        geometry.USE_INDEX = old
+        packed_world.USE_INDEX = old
 
 
 def cases(
@@ -299,8 +299,8 @@ def _scenario(shapes, size, start, goal, knowledge) -> Scenario:
 def replan_episode(scn: Scenario, steps: int, index: bool, dt: float = 0.05):
     """Drive a point robot along every plan (``max_speed * dt`` per control step),
     replanning each step with a 72-ray scan; update times (ms) and the plans."""
-    old = geometry.USE_INDEX
-    geometry.USE_INDEX = index
+    old = packed_world.USE_INDEX
+    packed_world.USE_INDEX = index
     try:
         case = scn.cases[0]
         rp = Replanner(scn, case, "improved-apf-rs", tuning=scn.tuning)
@@ -322,7 +322,7 @@ def replan_episode(scn: Scenario, steps: int, index: bool, dt: float = 0.05):
                 break
         return times, paths
     finally:
-        geometry.USE_INDEX = old
+        packed_world.USE_INDEX = old
 
 
 def _advance(q: np.ndarray, path: np.ndarray, v: float) -> np.ndarray:
@@ -439,8 +439,8 @@ def plot_maps(report: dict[str, Any], out: str) -> None:
     plt.close(fig)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def _add_world_options(ap: argparse.ArgumentParser) -> None:
+    """The options of the scaling, random, free-space and replanning sections."""
     ap.add_argument("--quick", action="store_true", help="few cases, no 5000-obstacle brute force")
     ap.add_argument("--cases", type=int, default=10, help="cases per world (default 10)")
     ap.add_argument(
@@ -484,6 +484,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="tuning.rules (when this version has it): 'paper' or 'ours' (default: its default)",
     )
     ap.add_argument("--no-brute", action="store_true", help="the index only")
+
+
+def _add_section_options(ap: argparse.ArgumentParser) -> None:
+    """Which sections run, the maps section's options, and the outputs."""
     ap.add_argument(
         "--sections",
         nargs="+",
@@ -518,6 +522,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     ap.add_argument("--plot", metavar="OUT.png", help="maps: log-log plot of plan ms vs side")
     ap.add_argument("--json", metavar="OUT.json", help="also write every measurement")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    _add_world_options(ap)
+    _add_section_options(ap)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = build_parser()
     args = ap.parse_args(argv)
     if args.map_seeds < 1 or args.map_cases < 1:
         ap.error("--map-seeds and --map-cases: at least 1")

@@ -36,8 +36,8 @@ class WorkStarted(Exception):
 def tripwire(*args, **kwargs):
     raise WorkStarted("work started")
 
-cli.plan_results = tripwire
-cli.drive_cases = tripwire
+cli.plan.plan_results = tripwire
+cli.run.drive_cases = tripwire
 records = []
 for argv in json.loads(sys.argv[2]):
     out, err = io.StringIO(), io.StringIO()

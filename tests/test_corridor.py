@@ -13,6 +13,7 @@ import pytest
 
 from apf_mujoco.bench.families import family_scenario
 from apf_mujoco.planning import corridor, geodesic
+from apf_mujoco.planning.geodesic_grid import _PAD
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.planners import plan, prepare
 from apf_mujoco.planning.scenario import Box, Params, Tuning
@@ -23,7 +24,7 @@ scipy_ndimage = pytest.importorskip("scipy.ndimage")
 
 def _padded(free: np.ndarray) -> np.ndarray:
     clr = np.where(free, 0.2, -1.0)
-    return np.pad(clr, geodesic._PAD, constant_values=-np.inf)
+    return np.pad(clr, _PAD, constant_values=-np.inf)
 
 
 def _coarse_components(graph: corridor.CoarseGraph) -> np.ndarray:
@@ -51,10 +52,10 @@ def test_coarse_graph_connects_exactly_what_the_grid_connects(seed):
     ny, nx = rng.integers(5, 70, size=2)
     free = rng.random((ny, nx)) > rng.uniform(0.2, 0.55)
     block = int(rng.integers(2, 9))
-    graph = corridor.coarse_graph(_padded(free), 0.0, geodesic._PAD, 0.1, 0.2, 1.0, block)
+    graph = corridor.coarse_graph(_padded(free), 0.0, _PAD, 0.1, 0.2, 1.0, block)
     fine, _ = scipy_ndimage.label(free)  # 4-neighbours, as the fine moves connect
-    lab = graph.label.reshape(ny + 2 * geodesic._PAD, nx + 2 * geodesic._PAD)
-    lab = lab[geodesic._PAD : -geodesic._PAD, geodesic._PAD : -geodesic._PAD]
+    lab = graph.label.reshape(ny + 2 * _PAD, nx + 2 * _PAD)
+    lab = lab[_PAD:-_PAD, _PAD:-_PAD]
     assert np.array_equal(lab >= 0, free)
     coarse = _coarse_components(graph)[lab[free]]
     # the same partition of the free cells: a bijection between component ids

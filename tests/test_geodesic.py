@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from apf_mujoco.planning import geodesic
+from apf_mujoco.planning.geodesic_grid import _MOVES, _PAD
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.scenario import Box, Cylinder, Params, Tuning
 from apf_mujoco.planning.world import WorldView
@@ -29,7 +30,7 @@ def _reference_dijkstra(free, factor, seeds, seed_dist, h):
         if d > dist[c]:
             continue
         j, i = divmod(c, nx)
-        for di, dj in geodesic._MOVES:
+        for di, dj in _MOVES:
             ii, jj = i + di, j + dj
             if not (0 <= ii < nx and 0 <= jj < ny and free[jj, ii]):
                 continue
@@ -59,9 +60,9 @@ _D0 = 0.2
 def _field(free, factor, seeds, seed_dist, h, focused=False):
     """A field over ``free`` whose cells cost ``factor`` (in [1, 2)): the clearance
     that gives that factor, ``-1`` where blocked; and the factors it really gives.
-    ``focused``: searched in A*'s order (:func:`geodesic._focused_search`)."""
+    ``focused``: searched in A*'s order (:func:`focused_search._focused_search`)."""
     clr = np.where(free, _D0 * (2.0 - factor), -1.0)
-    padded = np.pad(clr, geodesic._PAD, constant_values=-np.inf)
+    padded = np.pad(clr, _PAD, constant_values=-np.inf)
     field = geodesic.GeodesicField(
         np.zeros(2), h, 0.0, _D0, 1.0, padded, seeds, seed_dist, focused=focused
     )

@@ -542,7 +542,7 @@ def test_read_scen_refuses_a_wrong_version(tmp_path):
 def test_valid_cells_agree_with_the_exact_clearance(seed):
     """The grid test behind the random cases (a cell centre keeps the robot radius from
     every occupied cell and the border) equals WorldView's exact clearance."""
-    from apf_mujoco.map_import import _valid_cells
+    from apf_mujoco.maps.free_space import _valid_cells
     from apf_mujoco.planning.occupancy import cells_to_boxes
 
     rng = np.random.default_rng(seed)

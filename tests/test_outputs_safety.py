@@ -110,8 +110,8 @@ def no_work(monkeypatch):
     def tripwire(*args, **kwargs):
         raise AssertionError("work started")
 
-    monkeypatch.setattr(cli, "plan_results", tripwire)
-    monkeypatch.setattr(cli, "drive_cases", tripwire)
+    monkeypatch.setattr(cli.plan, "plan_results", tripwire)
+    monkeypatch.setattr(cli.run, "drive_cases", tripwire)
 
 
 # ------------------------------------------------------ an output is never an input
@@ -189,7 +189,7 @@ def test_several_cases_get_safe_suffixes(work, monkeypatch):
         recorded.update(videos)
         raise KeyboardInterrupt  # stop here: the paths are what is tested
 
-    monkeypatch.setattr(cli, "drive_cases", fake_drive)
+    monkeypatch.setattr(cli.run, "drive_cases", fake_drive)
     argv = ["run", "small.yaml", "--case", "still", "--case", "../escaped", "--video", "d/v.mp4"]
     assert cli.main(argv) == 130
     assert recorded == {"still": "d/v_still.mp4", "../escaped": "d/v____escaped.mp4"}
@@ -306,16 +306,16 @@ def test_json_and_plot_on_a_full_disk(what, work, monkeypatch, capsys):
 
 def test_reproduce_on_a_full_disk(tmp_path, monkeypatch, capsys):
     """The results folder is written, then the disk is full: the old folder stays."""
-    from apf_mujoco.bench import reproduce
+    from apf_mujoco.bench.reproduce import command, output_folder
 
     def no_work_then_write(out_dir, **kwargs):  # the writing part of reproduce()
-        with reproduce._replacing(reproduce._check_out_dir(out_dir), out_dir) as tmp:
+        with output_folder._replacing(output_folder._check_out_dir(out_dir), out_dir) as tmp:
             (tmp / "fig13_paths.png").write_bytes(b"a figure")
             monkeypatch.setattr(Path, "write_text", _disk_full)
             write_json(tmp / "results.json", {}, "results.json")
         raise AssertionError("not reached")
 
-    monkeypatch.setattr(reproduce, "reproduce", no_work_then_write)
+    monkeypatch.setattr(command, "reproduce", no_work_then_write)
     out = tmp_path / "res"
     _earlier_output(out)
     before = _files(tmp_path)
@@ -346,12 +346,12 @@ def test_staged_outputs_are_all_or_none(tmp_path):
 @pytest.fixture
 def no_reproduce_work(monkeypatch):
     """The experiments raise: a reproduce that passes its checks would fail."""
-    from apf_mujoco.bench import reproduce
+    from apf_mujoco.bench.reproduce import runner
 
     def tripwire(*args, **kwargs):
         raise AssertionError("work started")
 
-    monkeypatch.setattr(reproduce, "_run_jobs", tripwire)
+    monkeypatch.setattr(runner, "_run_jobs", tripwire)
 
 
 def _reproduce(*args: str) -> list[str]:
@@ -417,7 +417,7 @@ def _only(name: str, content: bytes) -> Callable[[Path], None]:
     ],
 )
 def test_reproduce_replaces_only_an_earlier_output(make, why, tmp_path, capsys, no_reproduce_work):
-    from apf_mujoco.bench import reproduce
+    from apf_mujoco.bench.reproduce import output_folder
 
     folder = tmp_path / "res"
     make(folder)
@@ -425,17 +425,17 @@ def test_reproduce_replaces_only_an_earlier_output(make, why, tmp_path, capsys, 
     not_ours = "--out: must be a new folder or an earlier reproduce output"
     _fails(_reproduce(str(folder)), capsys, f"{not_ours}; {str(folder)!r}")
     with pytest.raises(OutputError, match=re.escape(why)):
-        reproduce._check_out_dir(folder)
+        output_folder._check_out_dir(folder)
     assert _files(tmp_path) == before
 
 
 def test_reproduce_accepts_a_new_empty_or_earlier_output(tmp_path):
-    from apf_mujoco.bench import reproduce
+    from apf_mujoco.bench.reproduce import output_folder
 
     _earlier_output(tmp_path / "res")
     (tmp_path / "empty").mkdir()
     for name in ("res", "empty", "new"):
-        assert reproduce._check_out_dir(tmp_path / name) == tmp_path / name
+        assert output_folder._check_out_dir(tmp_path / name) == tmp_path / name
 
 
 def test_reproduce_never_replaces_its_scenarios(tmp_path, capsys, no_reproduce_work):
@@ -451,13 +451,13 @@ def test_reproduce_never_replaces_its_scenarios(tmp_path, capsys, no_reproduce_w
 
 def test_reproduce_checks_its_folder_again_before_replacing_it(tmp_path):
     """A file put into the old folder while the experiments ran is never deleted."""
-    from apf_mujoco.bench import reproduce
+    from apf_mujoco.bench.reproduce import output_folder
 
     out = tmp_path / "res"
     _earlier_output(out)
     with (
         pytest.raises(OutputError, match=r"holds 'added\.txt'"),
-        reproduce._replacing(reproduce._check_out_dir(out), out) as tmp,
+        output_folder._replacing(output_folder._check_out_dir(out), out) as tmp,
     ):
         (tmp / "results.md").write_text("new")
         (out / "added.txt").write_text("mine")
@@ -468,13 +468,13 @@ def test_reproduce_checks_its_folder_again_before_replacing_it(tmp_path):
 def test_reproduce_interrupted_says_error(tmp_path, monkeypatch, capsys):
     import signal
 
-    from apf_mujoco.bench import reproduce
+    from apf_mujoco.bench.reproduce import command
     from apf_mujoco.output import Interrupted
 
     def interrupted(*args, **kwargs):
         raise Interrupted(signal.SIGTERM)
 
-    monkeypatch.setattr(reproduce, "reproduce", interrupted)
+    monkeypatch.setattr(command, "reproduce", interrupted)
     assert cli.main(_reproduce(str(tmp_path / "res"))) == 128 + signal.SIGTERM
     err = capsys.readouterr().err
     assert err == f"error: interrupted by SIGTERM; {tmp_path / 'res'} is left as it was\n"

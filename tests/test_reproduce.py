@@ -20,7 +20,6 @@ import pytest
 
 from apf_mujoco import scenarios
 from apf_mujoco.bench import peers, report
-from apf_mujoco.bench import reproduce as reproduce_module
 from apf_mujoco.bench.reproduce import (
     FIGURES,
     PAPER,
@@ -34,6 +33,7 @@ from apf_mujoco.bench.reproduce import (
     summary_table,
     without_timing,
 )
+from apf_mujoco.bench.reproduce import jobs as reproduce_jobs
 from apf_mujoco.planning.scenario import Box, load_scenario
 from apf_mujoco.planning.world import WorldView
 
@@ -335,7 +335,7 @@ def _interrupt(*args: object, **kwargs: object) -> None:
 
 @pytest.mark.parametrize(
     ("module", "where"),
-    [(reproduce_module, "_job_static"), (report, "markdown")],  # while running; while writing
+    [(reproduce_jobs, "_job_static"), (report, "markdown")],  # while running; while writing
 )
 def test_an_interrupted_run_leaves_the_old_results(
     module: Any, where: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
@@ -364,7 +364,7 @@ def test_main_interrupted_is_one_line_and_exit_130(
 ) -> None:
     out = tmp_path / "results"
     before = _old_results(out)
-    monkeypatch.setattr(reproduce_module, "_job_optimum", _interrupt)
+    monkeypatch.setattr(reproduce_jobs, "_job_optimum", _interrupt)
     assert main(["--out", str(out), "--fast", "--workers", "1", "--no-progress"]) == 130
     captured = capsys.readouterr()
     assert captured.out == ""
@@ -421,7 +421,7 @@ def test_ompl_missing_is_an_import_error() -> None:
 def test_jobs_plan_with_the_scenario_tuning(tmp_path: Path) -> None:
     """The static and parameter jobs plan with the scenario file's ``tuning:``: a
     step budget of 0.05 world perimeters (16 steps) fails every improved plan of c3."""
-    from apf_mujoco.bench import reproduce as rp
+    from apf_mujoco.bench.reproduce import jobs as rp
 
     text = scenario_file("paper_like").read_text(encoding="utf-8")
     (tmp_path / "paper_like.yaml").write_text(

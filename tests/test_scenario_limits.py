@@ -35,7 +35,9 @@ from apf_mujoco.planning.scenario import (
     Tuning,
     TuningError,
     load_scenario,
+    safe_yaml,
     scenario_from_dict,
+    validate,
 )
 
 
@@ -246,10 +248,10 @@ def test_vectorised_clearance_reports_what_the_plain_loop_reports() -> None:
         else:
             size = (rng.uniform(0.05, 1.0), rng.uniform(0.05, 1.0))
             shapes.append(Box(center, size, rng.uniform(-4, 4)))
-    checker = sc._Checker("v")
-    fast = sc._Shapes(shapes, [])
+    checker = validate._Checker("v")
+    fast = validate._Shapes(shapes, [])
     assert fast._arrays is not None
-    slow = sc._Shapes(shapes[:1], [])
+    slow = validate._Shapes(shapes[:1], [])
     slow.shapes, slow.labels, slow._arrays = fast.shapes, fast.labels, None
     robot = sc.Robot(radius=0.2)
     seen: set[bool] = set()
@@ -479,23 +481,23 @@ def _seed_texts() -> list[tuple[str, str]]:
 
 @pytest.mark.parametrize(("name", "text"), _seed_texts(), ids=[n for n, _ in _seed_texts()])
 def test_c_and_python_loaders_read_the_same_data(name: str, text: str) -> None:
-    ours = sc._parse_yaml(text, name)
-    pure = sc._parse_yaml(text, name, sc._PyStrictLoader)
+    ours = safe_yaml._parse_yaml(text, name)
+    pure = safe_yaml._parse_yaml(text, name, safe_yaml._PyStrictLoader)
     assert ours == pure
-    assert pure == yaml.load(text, Loader=sc._PyStrictLoader)
+    assert pure == yaml.load(text, Loader=safe_yaml._PyStrictLoader)
 
 
 def test_the_c_loader_is_used_when_there_is_one() -> None:
     if yaml.__with_libyaml__:
-        assert issubclass(sc._StrictLoader, yaml.CSafeLoader)
-    assert issubclass(sc._StrictLoader, sc._StrictConstruction)
+        assert issubclass(safe_yaml._StrictLoader, yaml.CSafeLoader)
+    assert issubclass(safe_yaml._StrictLoader, safe_yaml._StrictConstruction)
 
 
 @pytest.mark.parametrize("loader", ["c", "python"])
 def test_duplicate_keys_are_rejected_by_both_loaders(loader: str) -> None:
-    cls = sc._StrictLoader if loader == "c" else sc._PyStrictLoader
+    cls = safe_yaml._StrictLoader if loader == "c" else safe_yaml._PyStrictLoader
     with pytest.raises(yaml.constructor.ConstructorError, match="found duplicate key 'size'"):
-        sc._parse_yaml("world: {size: [1, 1], size: [2, 2]}\n", "d.yaml", cls)
+        safe_yaml._parse_yaml("world: {size: [1, 1], size: [2, 2]}\n", "d.yaml", cls)
 
 
 def test_packaged_examples_are_valid_scenarios() -> None:

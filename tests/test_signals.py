@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 from conftest import scenario_path
+from processes import alive
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
@@ -58,14 +59,6 @@ def _children(pid: int) -> set[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 def _wait_for(proc: subprocess.Popen, ready, what: str, timeout: float = 60.0) -> set[int]:
     """Poll until ``ready()``; the process's children seen meanwhile."""
     seen: set[int] = set()
@@ -86,7 +79,7 @@ def _all_gone(pids: set[int], timeout: float = 10.0) -> bool:
     """Whether every process of ``pids`` has ended within ``timeout`` (a killed
     child may take a moment to go on a loaded machine)."""
     end = time.monotonic() + timeout
-    while any(_alive(pid) for pid in pids):
+    while any(alive(pid) for pid in pids):
         if time.monotonic() > end:
             return False
         time.sleep(0.05)
@@ -133,16 +126,16 @@ def test_run_video_interrupted_leaves_no_temp_file(signum, tmp_path):
 TINY_REPRODUCE = """
 import dataclasses, sys
 from apf_mujoco import cli
-from apf_mujoco.bench import reproduce
+from apf_mujoco.bench.reproduce import runner
 
-full = reproduce.run_config
+full = runner.run_config
 def tiny(fast=False, seed=0, scenario_dir=None):
     return dataclasses.replace(
         full(True, seed, scenario_dir), static_cases=("c3",), moving_cases=("d2",),
         repeats=1, cold_repeats=1, rrtconnect_runs=1, rrtstar_runs=1,
         rrtstar_budget_s=0.005, equal_time_runs=1, param_cases=("c3",),
         param_values=(("k", (0.3, 0.6)),))
-reproduce.run_config = tiny
+runner.run_config = tiny
 sys.exit(cli.main(sys.argv[1:]))
 """
 

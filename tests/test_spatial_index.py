@@ -5,7 +5,7 @@ over all obstacles give. The reference here is plain Python (the kernels'
 formulas, operation for operation, over every obstacle), so it also checks
 that the compiled code computes what it says. A mechanism test shows the
 index at work: with it, a query looks at a handful of obstacles; without it
-(``geometry.USE_INDEX`` off), at all of them.
+(``packed_world.USE_INDEX`` off), at all of them.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from apf_mujoco.planning import geometry
+from apf_mujoco.planning import packed_world
 from apf_mujoco.planning.apf import apf_steps, field_params, goal_clearances
 from apf_mujoco.planning.forces import net_force, net_force_rows
 from apf_mujoco.planning.geometry import (
@@ -230,8 +230,8 @@ def random_world(seed: int, n: int = 120, size: float = 20.0, points: int = 0, b
 
 def unindexed(world: WorldView) -> WorldView:
     """The same world with the kernels' index switched off."""
-    old = geometry.USE_INDEX
-    geometry.USE_INDEX = False
+    old = packed_world.USE_INDEX
+    packed_world.USE_INDEX = False
     try:
         return WorldView(
             world.size,
@@ -243,7 +243,7 @@ def unindexed(world: WorldView) -> WorldView:
             world.border,
         )
     finally:
-        geometry.USE_INDEX = old
+        packed_world.USE_INDEX = old
 
 
 def queries(rng, size: float, n: int) -> np.ndarray:

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import alive
 
 from apf_mujoco import cli
 from apf_mujoco.bench.sweep import (
@@ -366,14 +367,6 @@ def _children(pid: int) -> set[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_ctrl_c_keeps_complete_lines_and_ends_the_pool(reference, tmp_path):
     out = tmp_path / "ctrl-c.jsonl"
@@ -406,7 +399,7 @@ def test_ctrl_c_keeps_complete_lines_and_ends_the_pool(reference, tmp_path):
     rows = _lines(out)  # every line complete
     assert 1 <= len(rows) < 1000 and len({key_of(r) for r in rows}) == len(rows)
     time.sleep(0.5)
-    assert not [p for p in workers if _alive(p)], "pool workers left running"
+    assert not [p for p in workers if alive(p)], "pool workers left running"
 
 
 def test_movers_are_driven_and_recorded(tmp_path):

@@ -117,7 +117,7 @@ def test_no_display_exits_2_naming_video_before_anything_is_loaded(small_file):
         "from apf_mujoco import cli\n"
         "def tripwire(*a, **k):\n"
         "    raise SystemExit('simulation started')\n"
-        "cli.drive_cases = tripwire\n"
+        "cli.run.drive_cases = tripwire\n"
         f"status = cli.main(['run', {str(small_file)!r}, '--viewer'])\n"
         "print(json.dumps({'status': status, 'mujoco': 'mujoco' in sys.modules}))\n"
     )

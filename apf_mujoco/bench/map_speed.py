@@ -18,7 +18,7 @@ the other in this process:
   OMPL's ``simplifyMax``) with the clearance the family benchmark gives it (the
   RS margin ``D0`` or less where the passages are narrower), capped at
   ``ompl_time_limit``;
-* the **optimum** (:func:`~apf_mujoco.bench.family_benchmark.visibility_shortest_path`,
+* the **optimum** (:func:`~apf_mujoco.bench.shortest_path.visibility_shortest_path`,
   bounded by the shortest valid path any planner found): a case whose optimum
   is not found within ``optimum_time_limit`` has no ratios (status
   ``timeout``), never an estimate;
@@ -30,7 +30,7 @@ the other in this process:
 * the process's **peak RSS** after the world.
 
 Every path is judged independently of the planners' kernels
-(:func:`~apf_mujoco.bench.family_benchmark.judge_path`: shapely clearance >=
+(:func:`~apf_mujoco.bench.path_check.judge_path`: shapely clearance >=
 -1e-6 and the exact start and goal at the ends); a path of ours or of
 RRTConnect that fails it is a failure. Grid A*'s smoothed paths are counted
 as invalid when they fail it (a diagonal move between free cell centres may
@@ -43,6 +43,8 @@ area). :func:`map_speed_markdown` renders it. Times depend
 on the machine and its load; worlds run sequentially after
 :func:`~apf_mujoco.planning.planners.warm_up`, so they are comparable.
 ``scripts/benchmark_scaling.py --sections maps`` runs it from the command line.
+The replanning episode is :mod:`apf_mujoco.bench.replan_timing`, the Markdown
+:mod:`apf_mujoco.bench.map_speed_table`.
 """
 
 from __future__ import annotations
@@ -50,7 +52,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import resource
-import statistics
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -58,9 +59,26 @@ from typing import Any
 
 import numpy as np
 
-from apf_mujoco.bench.families import FAMILIES, MAX_SIZE, MIN_SIZE, family_scenario
-from apf_mujoco.bench.family_benchmark import _seed as family_seed
-from apf_mujoco.bench.random_worlds import GenerationError
+from apf_mujoco.bench.families import (
+    FAMILIES,
+    MAX_SIZE,
+    MIN_SIZE,
+    GenerationError,
+    family_scenario,
+)
+from apf_mujoco.bench.map_speed_table import map_speed_markdown
+from apf_mujoco.bench.measurement import (
+    job_seed,
+    machine_description,
+    mean_or_nan,
+    median_or_nan,
+)
+
+# the replanning episode's step, rays and arrival distance: importable here as before
+from apf_mujoco.bench.replan_timing import ARRIVED as ARRIVED
+from apf_mujoco.bench.replan_timing import DT as DT
+from apf_mujoco.bench.replan_timing import RAYS as RAYS
+from apf_mujoco.bench.replan_timing import replan_timing
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.scenario import Scenario
 from apf_mujoco.planning.world import WorldView
@@ -69,28 +87,25 @@ __all__ = ["PLANNER", "map_speed_markdown", "run_map_speed", "slope"]
 
 #: Our planner in this benchmark.
 PLANNER = "improved-apf-rs"
-#: Control step (s) and rangefinder rays of the replanning episode.
-DT = 0.05
-RAYS = 72
-#: The replanning robot has arrived within this distance (m) of the goal.
-ARRIVED = 0.05
 
 
 # ------------------------------------------------------------------------ helpers
 
 
+def _finite(xs: Sequence[float]) -> list[float]:
+    return [x for x in xs if x is not None and math.isfinite(x)]
+
+
 def _median(xs: Sequence[float]) -> float:
-    xs = [x for x in xs if x is not None and math.isfinite(x)]
-    return float(statistics.median(xs)) if xs else math.nan
+    return median_or_nan(_finite(xs))
 
 
 def _mean(xs: Sequence[float]) -> float:
-    xs = [x for x in xs if x is not None and math.isfinite(x)]
-    return float(np.mean(xs)) if xs else math.nan
+    return mean_or_nan(_finite(xs))
 
 
 def _p95(xs: Sequence[float]) -> float:
-    xs = [x for x in xs if x is not None and math.isfinite(x)]
+    xs = _finite(xs)
     return float(np.percentile(xs, 95)) if xs else math.nan
 
 
@@ -133,13 +148,13 @@ def _peers_available() -> tuple[bool, bool]:
 
 def _warm_up(astar: bool, ompl: bool, cell: float) -> None:
     """Load every compiled kernel (ours, the optimum's, the peers') before timing."""
-    from apf_mujoco.bench.family_benchmark import visibility_shortest_path
+    from apf_mujoco.bench.shortest_path import visibility_shortest_path
     from apf_mujoco.planning.planners import warm_up
     from apf_mujoco.planning.scenario import Box
 
     warm_up()
     # a short unknown-world episode: the replanner's kernels on a map seen so far
-    _replan(family_scenario("rooms", size=10.0, seed=0, n_cases=1), 5)
+    replan_timing(family_scenario("rooms", size=10.0, seed=0, n_cases=1), 5, PLANNER)
     world = WorldView.from_shapes((6.0, 6.0), 0.2, [Box((3.0, 3.0), (0.4, 2.0))])
     visibility_shortest_path(world, (1.0, 3.0), (5.0, 3.0))
     world.path_clearances(np.array([[1.0, 3.0], [5.0, 3.0]]))
@@ -158,197 +173,42 @@ def _warm_up(astar: bool, ompl: bool, cell: float) -> None:
 # --------------------------------------------------------------------- one world
 
 
-def _replan(scn: Scenario, steps: int) -> dict[str, Any]:
-    """Drive the first case as an unknown world: ms per Replanner update."""
-    from apf_mujoco.planning.perception import simulate_scan
-    from apf_mujoco.planning.replanning import Replanner
+@dataclasses.dataclass(frozen=True)
+class _Settings:
+    """What every world of a run shares: the peers that run, and the limits."""
 
-    case = dataclasses.replace(scn.cases[0], knowledge="unknown")
-    scn_u = dataclasses.replace(scn, cases=(case,))
-    rp = Replanner(scn_u, case, PLANNER, tuning=scn_u.tuning)
-    q = np.asarray(case.start, dtype=np.float64)
-    goal = np.asarray(case.goal, dtype=np.float64)
-    step = scn_u.robot.max_speed * DT
-    times: list[float] = []
-    ended = ""
-    for k in range(steps):
-        scan = simulate_scan(
-            q, scn_u.obstacles, scn_u.sensing.range, RAYS, world_size=scn_u.world_size
-        )
-        t0 = time.perf_counter()
-        res = rp.update(k * DT, q, goal, scan)
-        times.append((time.perf_counter() - t0) * 1e3)
-        if res.ends_episode:
-            ended = res.reason or "ended"
-            break
-        q = _drive(q, res.path, step)
-        if float(np.hypot(*(q - goal))) < ARRIVED:
-            ended = "arrived"
-            break
-    return {
-        "case": case.name,
-        "updates": len(times),
-        "ended": ended or "steps",
-        "distance_left_m": float(np.hypot(*(q - goal))),
-        "update_ms": times,
-        "median_ms": _median(times),
-        "max_ms": max(times) if times else math.nan,
-    }
+    astar: bool
+    ompl: bool
+    replan_steps: int
+    optimum_time_limit: float
+    ompl_time_limit: float
+    astar_cell: float
 
 
-def _drive(q: np.ndarray, path: np.ndarray, dist: float) -> np.ndarray:
-    """Where a robot at ``q`` is after ``dist`` m along ``path`` (from its start)."""
-    pts = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    here = q.copy()
-    left = dist
-    for p in pts[1:]:
-        d = float(np.hypot(*(p - here)))
-        if d >= left:
-            return here + (p - here) * (left / d) if d > 0 else here
-        left -= d
-        here = p.copy()
-    return here
-
-
-def _world(
-    family: str,
-    size: float,
-    seed: int,
-    n_cases: int,
-    *,
-    astar: bool,
-    ompl: bool,
-    replan_steps: int,
-    optimum_time_limit: float,
-    ompl_time_limit: float,
-    astar_cell: float,
-) -> dict[str, Any]:
-    from apf_mujoco.bench.family_benchmark import (
-        _ompl_clearance,
-        judge_path,
-        visibility_shortest_path,
-    )
-    from apf_mujoco.planning.planners import plan, prepare
+def _world(family: str, size: float, seed: int, n_cases: int, run: _Settings) -> dict[str, Any]:
+    """One world: ours, the peers and the optimum on every case, then the replanning."""
+    from apf_mujoco.planning.planners import prepare
 
     t0 = time.perf_counter()
     scn = family_scenario(family, size=size, seed=seed, n_cases=n_cases)
     gen_ms = (time.perf_counter() - t0) * 1e3
     world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
     prep_ms = prepare(world, scn.params, scn.tuning, PLANNER)
-    cases: list[dict[str, Any]] = []
-    ends: list[tuple[np.ndarray, np.ndarray]] = []
-    for case in scn.cases:
-        s = np.asarray(case.start, dtype=np.float64)
-        g = np.asarray(case.goal, dtype=np.float64)
-        ends.append((s, g))
-        t1 = time.perf_counter()
-        res = plan(world, s, g, scn.params, PLANNER, scn.tuning)
-        wall = (time.perf_counter() - t1) * 1e3
-        ok, why, clear = (False, res.reason or "failed", math.nan)
-        if res.success:
-            ok, why, clear = judge_path(scn, s, g, res.path)
-        cases.append(
-            {
-                "case": case.name,
-                "straight_m": float(np.hypot(*(g - s))),
-                "ours": {
-                    "claimed": bool(res.success),
-                    "success": bool(ok),
-                    "reason": why,
-                    "length_m": res.path_length if ok else math.nan,
-                    "clearance_m": clear,
-                    "plan_ms": float(res.plan_time_ms),
-                    "wall_ms": wall,
-                    "prepare_ms": float(res.prepare_ms),
-                },
-            }
-        )
-
-    grid: dict[str, Any] | None = None
-    if astar:
-        from apf_mujoco.bench.grid_astar import astar_weights, cspace_free, grid_astar, los_smooth
-
-        t1 = time.perf_counter()
-        free = cspace_free(world, astar_cell)
-        weights = astar_weights(free)
-        build_ms = (time.perf_counter() - t1) * 1e3
-        grid = {"cell_m": astar_cell, "cells": int(free.size), "build_ms": build_ms}
+    ends = [
+        (np.asarray(case.start, dtype=np.float64), np.asarray(case.goal, dtype=np.float64))
+        for case in scn.cases
+    ]
+    cases = [
+        _ours(scn, world, case.name, s, g) for case, (s, g) in zip(scn.cases, ends, strict=True)
+    ]
+    grid = _astar(scn, world, cases, ends, run.astar_cell) if run.astar else None
+    if run.ompl:
         for rec, (s, g) in zip(cases, ends, strict=True):
-            gp = grid_astar(world, free, astar_cell, s, g, weights=weights)
-            a: dict[str, Any] = {"found": gp.found, "query_ms": gp.query_ms}
-            if gp.found:
-                smooth, smooth_ms = los_smooth(world, gp.path)
-                ok, why, clear = judge_path(scn, s, g, smooth)
-                a.update(
-                    raw_points=len(gp.path),
-                    raw_length_m=gp.length,
-                    smooth_ms=smooth_ms,
-                    smooth_points=len(smooth),
-                    smooth_length_m=polyline_length(smooth),
-                    smooth_valid=bool(ok),
-                    smooth_reason=why,
-                    smooth_clearance_m=clear,
-                )
-            rec["astar"] = a
-        del free, weights
-
-    if ompl:
-        from apf_mujoco.bench.peers import plan_ompl
-
-        for rec, (s, g) in zip(cases, ends, strict=True):
-            c = _ompl_clearance(world, s, g, scn.params.D0)
-            peer = plan_ompl(
-                world,
-                s,
-                g,
-                planner="RRTConnect",
-                clearance=c,
-                time_limit=ompl_time_limit,
-                seed=family_seed(family, float(size), int(seed), rec["case"], "RRTConnect"),
-            )
-            ok, why = False, str(peer.status).lower().replace(" ", "_")
-            if peer.success:
-                ok, why, _ = judge_path(scn, s, g, peer.path)
-            rec["rrtconnect"] = {
-                "claimed": bool(peer.success),
-                "success": bool(ok),
-                "reason": "" if ok else why,
-                "length_m": polyline_length(peer.path) if ok else math.nan,
-                "ms": float(peer.plan_time_ms),
-                "clearance_m": c,
-            }
-
+            peer_seed = job_seed(family, float(size), int(seed), rec["case"], "RRTConnect")
+            rec["rrtconnect"] = _rrtconnect(scn, world, s, g, peer_seed, run.ompl_time_limit)
     for rec, (s, g) in zip(cases, ends, strict=True):
-        found = [rec["ours"]["length_m"]]
-        if "astar" in rec and rec["astar"].get("smooth_valid"):
-            found.append(rec["astar"]["smooth_length_m"])
-        if "rrtconnect" in rec:
-            found.append(rec["rrtconnect"]["length_m"])
-        found = [x for x in found if math.isfinite(x)]
-        t1 = time.perf_counter()
-        try:
-            opt = visibility_shortest_path(
-                world,
-                s,
-                g,
-                upper=min(found) if found else None,
-                time_limit=optimum_time_limit,
-            )
-            length, status = (opt.length, "ok") if opt.reachable else (math.nan, "unreachable")
-        except TimeoutError:
-            length, status = math.nan, "timeout"
-        rec["optimal_m"] = length
-        rec["optimum_status"] = status
-        rec["optimum_ms"] = (time.perf_counter() - t1) * 1e3
-        rec["ours"]["ratio"] = _ratio(rec["ours"]["length_m"], length)
-        if "astar" in rec and rec["astar"]["found"]:
-            a = rec["astar"]
-            a["raw_ratio"] = _ratio(a["raw_length_m"], length)
-            a["smooth_ratio"] = _ratio(a["smooth_length_m"], length)
-        if "rrtconnect" in rec:
-            rec["rrtconnect"]["ratio"] = _ratio(rec["rrtconnect"]["length_m"], length)
-
-    replan = _replan(scn, replan_steps) if replan_steps > 0 else None
+        _optimum(world, rec, s, g, run.optimum_time_limit)
+    replan = replan_timing(scn, run.replan_steps, PLANNER) if run.replan_steps > 0 else None
     return {
         "family": family,
         "size": float(size),
@@ -362,6 +222,128 @@ def _world(
         "replan": replan,
         "peak_rss_mb": _peak_rss_mb(),
     }
+
+
+def _ours(
+    scn: Scenario, world: WorldView, name: str, s: np.ndarray, g: np.ndarray
+) -> dict[str, Any]:
+    """A case's record with our plan (judged independently of our kernels)."""
+    from apf_mujoco.bench.path_check import judge_path
+    from apf_mujoco.planning.planners import plan
+
+    t1 = time.perf_counter()
+    res = plan(world, s, g, scn.params, PLANNER, scn.tuning)
+    wall = (time.perf_counter() - t1) * 1e3
+    ok, why, clear = (False, res.reason or "failed", math.nan)
+    if res.success:
+        ok, why, clear = judge_path(scn, s, g, res.path)
+    return {
+        "case": name,
+        "straight_m": float(np.hypot(*(g - s))),
+        "ours": {
+            "claimed": bool(res.success),
+            "success": bool(ok),
+            "reason": why,
+            "length_m": res.path_length if ok else math.nan,
+            "clearance_m": clear,
+            "plan_ms": float(res.plan_time_ms),
+            "wall_ms": wall,
+            "prepare_ms": float(res.prepare_ms),
+        },
+    }
+
+
+def _astar(
+    scn: Scenario,
+    world: WorldView,
+    cases: Sequence[dict[str, Any]],
+    ends: Sequence[tuple[np.ndarray, np.ndarray]],
+    cell: float,
+) -> dict[str, Any]:
+    """Grid A* on every case (``rec["astar"]``): the grid built once; its record."""
+    from apf_mujoco.bench.grid_astar import astar_weights, cspace_free, grid_astar, los_smooth
+    from apf_mujoco.bench.path_check import judge_path
+
+    t1 = time.perf_counter()
+    free = cspace_free(world, cell)
+    weights = astar_weights(free)
+    build_ms = (time.perf_counter() - t1) * 1e3
+    grid = {"cell_m": cell, "cells": int(free.size), "build_ms": build_ms}
+    for rec, (s, g) in zip(cases, ends, strict=True):
+        gp = grid_astar(world, free, cell, s, g, weights=weights)
+        a: dict[str, Any] = {"found": gp.found, "query_ms": gp.query_ms}
+        if gp.found:
+            smooth, smooth_ms = los_smooth(world, gp.path)
+            ok, why, clear = judge_path(scn, s, g, smooth)
+            a.update(
+                raw_points=len(gp.path),
+                raw_length_m=gp.length,
+                smooth_ms=smooth_ms,
+                smooth_points=len(smooth),
+                smooth_length_m=polyline_length(smooth),
+                smooth_valid=bool(ok),
+                smooth_reason=why,
+                smooth_clearance_m=clear,
+            )
+        rec["astar"] = a
+    return grid
+
+
+def _rrtconnect(
+    scn: Scenario, world: WorldView, s: np.ndarray, g: np.ndarray, seed: int, time_limit: float
+) -> dict[str, Any]:
+    """RRTConnect on one case, with the family benchmark's clearance: its record."""
+    from apf_mujoco.bench.path_check import judge_path
+    from apf_mujoco.bench.peers import connecting_clearance, plan_ompl
+
+    c = connecting_clearance(world, s, g, scn.params.D0)
+    peer = plan_ompl(
+        world, s, g, planner="RRTConnect", clearance=c, time_limit=time_limit, seed=seed
+    )
+    ok, why = False, str(peer.status).lower().replace(" ", "_")
+    if peer.success:
+        ok, why, _ = judge_path(scn, s, g, peer.path)
+    return {
+        "claimed": bool(peer.success),
+        "success": bool(ok),
+        "reason": "" if ok else why,
+        "length_m": polyline_length(peer.path) if ok else math.nan,
+        "ms": float(peer.plan_time_ms),
+        "clearance_m": c,
+    }
+
+
+def _optimum(
+    world: WorldView, rec: dict[str, Any], s: np.ndarray, g: np.ndarray, time_limit: float
+) -> None:
+    """The case's optimum (bounded by the shortest valid path found) and every
+    planner's length ratio to it, into ``rec``."""
+    from apf_mujoco.bench.shortest_path import visibility_shortest_path
+
+    found = [rec["ours"]["length_m"]]
+    if "astar" in rec and rec["astar"].get("smooth_valid"):
+        found.append(rec["astar"]["smooth_length_m"])
+    if "rrtconnect" in rec:
+        found.append(rec["rrtconnect"]["length_m"])
+    found = [x for x in found if math.isfinite(x)]
+    t1 = time.perf_counter()
+    try:
+        opt = visibility_shortest_path(
+            world, s, g, upper=min(found) if found else None, time_limit=time_limit
+        )
+        length, status = (opt.length, "ok") if opt.reachable else (math.nan, "unreachable")
+    except TimeoutError:
+        length, status = math.nan, "timeout"
+    rec["optimal_m"] = length
+    rec["optimum_status"] = status
+    rec["optimum_ms"] = (time.perf_counter() - t1) * 1e3
+    rec["ours"]["ratio"] = _ratio(rec["ours"]["length_m"], length)
+    if "astar" in rec and rec["astar"]["found"]:
+        a = rec["astar"]
+        a["raw_ratio"] = _ratio(a["raw_length_m"], length)
+        a["smooth_ratio"] = _ratio(a["smooth_length_m"], length)
+    if "rrtconnect" in rec:
+        rec["rrtconnect"]["ratio"] = _ratio(rec["rrtconnect"]["length_m"], length)
 
 
 # ------------------------------------------------------------------------ summary
@@ -461,45 +443,12 @@ def run_map_speed(
     t_start = time.perf_counter()
     _warm_up(have_astar, have_ompl, astar_cell)
     warm_s = time.perf_counter() - t_start
+    run = _Settings(
+        have_astar, have_ompl, replan_steps, optimum_time_limit, ompl_time_limit, astar_cell
+    )
     jobs = [(f, s, k) for f in families for s in sizes for k in seeds]
-    worlds: list[dict[str, Any]] = []
-    skipped: list[dict[str, Any]] = []
-    t0 = time.perf_counter()
-    for n, (family, size, seed) in enumerate(jobs, 1):
-        try:
-            w = _world(
-                family,
-                size,
-                seed,
-                n_cases,
-                astar=have_astar,
-                ompl=have_ompl,
-                replan_steps=replan_steps,
-                optimum_time_limit=optimum_time_limit,
-                ompl_time_limit=ompl_time_limit,
-                astar_cell=astar_cell,
-            )
-        except GenerationError as err:
-            skipped.append({"family": family, "size": size, "seed": seed, "reason": str(err)})
-            if progress:
-                print(
-                    f"[{n}/{len(jobs)}] {family} {size:g} m seed {seed}: skipped ({err})",
-                    file=sys.stderr,
-                    flush=True,
-                )
-            continue
-        worlds.append(w)
-        if progress:
-            print(_progress_line(n, len(jobs), w, time.perf_counter() - t0), file=sys.stderr)
-            sys.stderr.flush()
-    rows = []
-    for family in families:
-        for size in sizes:
-            group = [w for w in worlds if w["family"] == family and w["size"] == size]
-            if group:
-                rows.append(_summary_row(family, size, group))
-    from apf_mujoco.bench.family_benchmark import machine
-
+    worlds, skipped = _run_worlds(jobs, n_cases, run, progress)
+    rows = _summary(families, sizes, worlds)
     return {
         "config": {
             "families": families,
@@ -514,7 +463,7 @@ def run_map_speed(
             "astar_cell": astar_cell,
         },
         "meta": {
-            "machine": machine(),
+            "machine": machine_description(libraries=()),
             "grid_astar_available": have_astar,
             "ompl_available": have_ompl,
             "warm_up_s": warm_s,
@@ -525,6 +474,46 @@ def run_map_speed(
         "summary": rows,
         "slopes": _slopes(rows),
     }
+
+
+def _run_worlds(
+    jobs: Sequence[tuple[str, float, int]], n_cases: int, run: _Settings, progress: bool
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Every (family, side, seed) world in turn: the worlds' records, and those skipped
+    (a world that cannot be generated), with a progress line each to stderr."""
+    worlds: list[dict[str, Any]] = []
+    skipped: list[dict[str, Any]] = []
+    t0 = time.perf_counter()
+    for n, (family, size, seed) in enumerate(jobs, 1):
+        try:
+            w = _world(family, size, seed, n_cases, run)
+        except GenerationError as err:
+            skipped.append({"family": family, "size": size, "seed": seed, "reason": str(err)})
+            if progress:
+                print(
+                    f"[{n}/{len(jobs)}] {family} {size:g} m seed {seed}: skipped ({err})",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            continue
+        worlds.append(w)
+        if progress:
+            print(_progress_line(n, len(jobs), w, time.perf_counter() - t0), file=sys.stderr)
+            sys.stderr.flush()
+    return worlds, skipped
+
+
+def _summary(
+    families: Sequence[str], sizes: Sequence[float], worlds: Sequence[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """One summary row per (family, side) with worlds, in the order asked for."""
+    rows = []
+    for family in families:
+        for size in sizes:
+            group = [w for w in worlds if w["family"] == family and w["size"] == size]
+            if group:
+                rows.append(_summary_row(family, size, group))
+    return rows
 
 
 def _progress_line(n: int, total: int, w: Mapping[str, Any], elapsed: float) -> str:
@@ -544,98 +533,3 @@ def _progress_line(n: int, total: int, w: Mapping[str, Any], elapsed: float) -> 
     if w["replan"]:
         text += f"; replan median {w['replan']['median_ms']:.1f} ms"
     return text + f"; {w['peak_rss_mb']:.0f} MB ({elapsed:.0f} s)"
-
-
-# ------------------------------------------------------------------------ Markdown
-
-
-def _f(v: Any, spec: str) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-"
-    return format(v, spec)
-
-
-def map_speed_markdown(report: Mapping[str, Any]) -> str:
-    """The summary of :func:`run_map_speed` as a Markdown table, the slopes under it,
-    and notes (machine, skipped worlds, optima not found, peers left out)."""
-    cfg = report["config"]
-    meta = report["meta"]
-    lines = [
-        f"Planner `{cfg['planner']}` on known maps; {meta['machine']}.",
-        "",
-        "| family | side (m) | obstacles | cases | ours ok | len/opt | prepare ms "
-        "| plan ms: median | p95 | wall ms: median "
-        "| A* ok | A* grid ms | A* query+smooth ms | A* raw len/opt | A* smooth len/opt "
-        "| A* invalid | RRTC ok | RRTC ms | RRTC len/opt "
-        "| replan ms: median | max | peak RSS MB |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:"
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
-    ]
-    for r in report["summary"]:
-        n = r["cases"]
-        ratio_note = "" if r["optima"] == n else f" ({r['optima']} opt)"
-        if r["astar_run"]:
-            astar = (
-                f"{r['astar_found']}/{n} | {_f(r['astar_grid_ms_median'], '.0f')} "
-                f"| {_f(r['astar_ms_median'], '.1f')} | {_f(r['astar_raw_ratio'], '.3f')} "
-                f"| {_f(r['astar_smooth_ratio'], '.3f')} | {r['astar_invalid']}"
-            )
-        else:
-            astar = "- | - | - | - | - | -"
-        if r["rrt_run"]:
-            rrt = (
-                f"{r['rrt_successes']}/{n} | {_f(r['rrt_ms_median'], '.1f')} "
-                f"| {_f(r['rrt_ratio'], '.3f')}"
-            )
-        else:
-            rrt = "- | - | -"
-        lines.append(
-            f"| {r['family']} | {r['size']:g} | {_f(r['obstacles'], '.0f')} | {n} "
-            f"| {r['successes']}/{n} | {_f(r['mean_ratio'], '.3f')}{ratio_note} "
-            f"| {_f(r['prepare_ms_median'], '.0f')} | {_f(r['plan_ms_median'], '.1f')} "
-            f"| {_f(r['plan_ms_p95'], '.1f')} | {_f(r['wall_ms_median'], '.1f')} "
-            f"| {astar} | {rrt} | {_f(r['replan_ms_median'], '.1f')} "
-            f"| {_f(r['replan_ms_max'], '.1f')} | {_f(r['peak_rss_mb'], '.0f')} |"
-        )
-    slopes = report.get("slopes", {})
-    if slopes:
-        parts = []
-        for family, s in slopes.items():
-            text = f"{family} {_f(s['ours'], '.2f')}"
-            if math.isfinite(s["astar"]):
-                text += f" (A* {s['astar']:.2f})"
-            parts.append(text)
-        lines += [
-            "",
-            "Log-log slope of the median plan time against the side (2: in proportion "
-            "to the area): " + "; ".join(parts) + ".",
-        ]
-    notes = [
-        f"A*: pyastar2d, 8-connected, on {cfg['astar_cell']:g} m cells free where the "
-        "centre's C-space clearance is >= 0, then line-of-sight smoothing; len/opt over the "
-        "paths found, valid or not (invalid: the smoothed path collides, mostly by a few mm "
-        "where a diagonal move cuts a rounded C-space corner). RRTC: OMPL RRTConnect + "
-        f"simplifyMax, at most {cfg['ompl_time_limit']:g} s. Replanning: the first case as an "
-        f"unknown world, {RAYS} rays, one update per {DT:g} s step, at most "
-        f"{cfg['replan_steps']} updates. Peak RSS: the process's peak so far (the worlds run "
-        "in one process, in the order of the table).",
-    ]
-    if cfg["peers"] and not meta["grid_astar_available"]:
-        notes.append("Grid A*: unavailable (pyastar2d is not installed).")
-    if cfg["peers"] and not meta["ompl_available"]:
-        notes.append("RRTConnect: unavailable (the `ompl` bindings are not installed).")
-    for s in report.get("skipped", []):
-        notes.append(f"Skipped {s['family']} {s['size']:g} m seed {s['seed']}: {s['reason']}")
-    missing = [
-        f"{w['family']} {w['size']:g} m seed {w['seed']} {c['case']}: {c['optimum_status']}"
-        for w in report["worlds"]
-        for c in w["cases"]
-        if c["optimum_status"] != "ok"
-    ]
-    if missing:
-        notes.append(
-            f"No optimum within {cfg['optimum_time_limit']:g} s (no ratios): "
-            + "; ".join(missing)
-            + "."
-        )
-    return "\n".join(lines) + "\n\n" + "\n".join(notes) + "\n"

@@ -14,7 +14,10 @@ planners from OMPL (https://ompl.kavrakilab.org), solving exactly our problem:
 * start and goal are exempt: a goal closer than ``D0`` to an obstacle (case c3
   of the paper-like world) is valid, and a segment ending at start or goal must
   only keep the smaller of ``D0`` and that end's own clearance. RS behaves the
-  same way near such a goal: it keeps the APF's own last steps.
+  same way near such a goal: it keeps the APF's own last steps;
+* where start and goal are connected only through passages narrower than
+  ``D0``, the benchmarks keep :func:`connecting_clearance` instead: the largest
+  of ``D0/2``, ``D0/4``, ``0`` that connects them.
 
 Planners (:data:`PEER_PLANNERS`):
 
@@ -43,6 +46,7 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
+import shapely
 
 from apf_mujoco.extras import MissingExtraError, require
 from apf_mujoco.planning.geometry import polyline_length
@@ -52,6 +56,7 @@ __all__ = [
     "PEER_PLANNERS",
     "OMPLUnavailableError",
     "PeerResult",
+    "connecting_clearance",
     "ompl_available",
     "plan_ompl",
 ]
@@ -104,6 +109,20 @@ def ompl_available() -> bool:
     except OMPLUnavailableError:
         return False
     return True
+
+
+def connecting_clearance(
+    world: WorldView, start: Sequence[float], goal: Sequence[float], D0: float
+) -> float:
+    """The largest of D0, D0/2, D0/4, 0 at which start and goal share a free component:
+    the clearance a peer keeps where passages narrower than ``D0`` connect them."""
+    for c in (D0, D0 / 2.0, D0 / 4.0):
+        free = world.free_space(c)
+        parts = getattr(free, "geoms", [free])
+        ps, pg = shapely.Point(start), shapely.Point(goal)
+        if any(p.distance(ps) <= 1e-9 and p.distance(pg) <= 1e-9 for p in parts):
+            return c
+    return 0.0
 
 
 def _make_motion_validator(ob: ModuleType, si: Any, check: Any) -> Any:

@@ -15,6 +15,11 @@ line, which writes the world with
 :func:`~apf_mujoco.bench.scenario_writer.write_scenario`::
 
     python -m apf_mujoco.bench.random_worlds OUT.yaml --seed 3 --obstacles 5-40 --cases 2
+
+With ``--family`` it writes a world of :mod:`apf_mujoco.bench.families` instead
+(this module sits on top of that one). What both generators share -- the
+error, the random shapes, the free-space labels -- is in
+:mod:`apf_mujoco.bench.world_generation`.
 """
 
 from __future__ import annotations
@@ -27,17 +32,25 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import shapely
-from shapely.geometry import MultiPolygon, Polygon
 
-from apf_mujoco.bench._cli import Parser, int_at_least, parse_args
-from apf_mujoco.bench.scenario_writer import SCENARIO_SUFFIXES, shape_to_dict, write_scenario
+from apf_mujoco.bench._cli import Parser, int_at_least, parse_args, positive_number
+from apf_mujoco.bench.families import FAMILIES, write_family
+from apf_mujoco.bench.scenario_writer import SCENARIO_SUFFIXES, write_scenario
+from apf_mujoco.bench.world_generation import (
+    BOX_SIDE,
+    CYLINDER_RADIUS,
+    GenerationError,
+    boxes_in_frame,
+    component_labels,
+    free_components,
+    random_obstacles,
+    scenario_data,
+)
 from apf_mujoco.output import OutputError, check_writable
 from apf_mujoco.planning.scenario import (
     KNOWLEDGE_LEVELS,
     MAX_CASES,
     Box,
-    Cylinder,
     Obstacle,
     Scenario,
     scenario_from_dict,
@@ -57,18 +70,10 @@ __all__ = [
     "scenarios",
 ]
 
-#: Range of box side lengths (m), each side drawn uniformly.
-BOX_SIDE: tuple[float, float] = (0.3, 4.0)
-#: Range of cylinder radii (m).
-CYLINDER_RADIUS: tuple[float, float] = (0.2, 1.5)
 #: Start and goal keep at least this C-space clearance (m) beyond ``robot.radius``.
 POINT_MARGIN = 1e-3
 #: Candidate points drawn per world when looking for starts and goals.
 _CANDIDATES = 2048
-
-
-class GenerationError(ValueError):
-    """Bad generator arguments, or no world met the constraints within ``max_tries``."""
 
 
 # ------------------------------------------------------------------------ helpers
@@ -89,49 +94,20 @@ def _count_range(n_obstacles: int | tuple[int, int]) -> tuple[int, int]:
     return lo, hi
 
 
-def _random_obstacles(
-    rng: np.random.Generator, n: int, size: tuple[float, float]
-) -> list[Obstacle]:
-    """``n`` boxes and cylinders (half each, on average) centred anywhere in the world."""
-    out: list[Obstacle] = []
-    w, h = size
-    for _ in range(n):
-        center = (float(rng.uniform(0.0, w)), float(rng.uniform(0.0, h)))
-        if rng.random() < 0.5:
-            sides = rng.uniform(*BOX_SIDE, size=2)
-            yaw = float(rng.uniform(-math.pi / 2, math.pi / 2))
-            out.append(Box(center, (float(sides[0]), float(sides[1])), yaw))
-        else:
-            out.append(Cylinder(center, float(rng.uniform(*CYLINDER_RADIUS))))
-    return out
-
-
 def _ring(rng: np.random.Generator, center: np.ndarray, robot_radius: float) -> list[Box]:
     """Four overlapping boxes walling in ``center`` (a closed square ring, random yaw)."""
     inner = robot_radius + float(rng.uniform(0.15, 1.0))  # centre to the ring's inside
     t = float(rng.uniform(0.3, 0.6))  # wall thickness
     yaw = float(rng.uniform(-math.pi / 4, math.pi / 4))
-    c, s = math.cos(yaw), math.sin(yaw)
     long = 2.0 * (inner + t)
     off = inner + t / 2.0
-    boxes = []
-    for (lx, ly), dims in (
+    parts = (
         ((0.0, off), (long, t)),
         ((0.0, -off), (long, t)),
         ((off, 0.0), (t, long)),
         ((-off, 0.0), (t, long)),
-    ):
-        cx = float(center[0] + c * lx - s * ly)
-        cy = float(center[1] + s * lx + c * ly)
-        boxes.append(Box((cx, cy), dims, yaw))
-    return boxes
-
-
-def _components(world: WorldView) -> list[Polygon]:
-    free = world.free_space(0.0)
-    if free.is_empty:
-        return []
-    return list(free.geoms) if isinstance(free, MultiPolygon) else [free]
+    )
+    return boxes_in_frame(center, yaw, parts)
 
 
 def _candidates(
@@ -141,15 +117,6 @@ def _candidates(
     w, h = size
     pts = np.column_stack((rng.uniform(r, w - r, _CANDIDATES), rng.uniform(r, h - r, _CANDIDATES)))
     return pts[world.clearances(pts) >= POINT_MARGIN]
-
-
-def _labels(points: np.ndarray, components: Sequence[Polygon]) -> np.ndarray:
-    """Index of the free-space component holding each point (-1 for none)."""
-    labels = np.full(len(points), -1, dtype=np.int64)
-    for k, comp in enumerate(components):
-        inside = shapely.contains_xy(comp, points[:, 0], points[:, 1])
-        labels[inside & (labels < 0)] = k
-    return labels
 
 
 def _valid_point(world: WorldView, p: np.ndarray) -> bool:
@@ -199,11 +166,11 @@ def random_scenario(
     rng = np.random.default_rng(int(seed))
     for _ in range(int(max_tries)):
         n = int(rng.integers(lo, hi + 1))
-        obstacles = _random_obstacles(rng, n, (w, h))
+        obstacles = random_obstacles(rng, n, (w, h))
         found = _place_cases(rng, obstacles, (w, h), r, int(n_cases), solvable, sep)
         if found is None:
             continue
-        data = _scenario_data(int(seed), (w, h), r, *found, knowledge)
+        data = scenario_data(f"random-{int(seed)}", (w, h), r, *found, knowledge)
         return scenario_from_dict(data, source=f"<random seed {int(seed)}>")
     what = {True: "solvable", False: "unsolvable", None: "valid"}[solvable]
     raise GenerationError(
@@ -249,33 +216,6 @@ def _check_lengths(
     return r, sep
 
 
-def _scenario_data(
-    seed: int,
-    size: tuple[float, float],
-    r: float,
-    obstacles: Sequence[Obstacle],
-    cases: Sequence[tuple[np.ndarray, np.ndarray]],
-    knowledge: str,
-) -> dict[str, Any]:
-    """The v1 file data of a generated world (defaults for everything not drawn)."""
-    return {
-        "format": 1,
-        "name": f"random-{seed}",
-        "world": {"size": [size[0], size[1]]},
-        "robot": {"radius": r},
-        "obstacles": [shape_to_dict(o) for o in obstacles],
-        "cases": [
-            {
-                "name": f"c{i + 1}",
-                "start": [float(s[0]), float(s[1])],
-                "goal": [float(g[0]), float(g[1])],
-                "knowledge": knowledge,
-            }
-            for i, (s, g) in enumerate(cases)
-        ],
-    }
-
-
 def _place_cases(
     rng: np.random.Generator,
     obstacles: list[Obstacle],
@@ -291,7 +231,7 @@ def _place_cases(
     cand = _candidates(rng, world, size, r)
     if len(cand) < 2:
         return None
-    labels = _labels(cand, _components(world))
+    labels = component_labels(cand, free_components(world))
     valid = np.ones(len(cand), dtype=bool)
     cases: list[tuple[np.ndarray, np.ndarray]] = []
     used = 0  # candidates are consumed in draw order, so the result is deterministic
@@ -326,7 +266,7 @@ def _place_cases(
             world = trial
             # the ring covers some candidates and splits components: relabel
             valid = world.clearances(cand) >= POINT_MARGIN
-            labels = _labels(cand, _components(world))
+            labels = component_labels(cand, free_components(world))
         else:
             continue
         cases.append((start.copy(), goal.copy()))
@@ -386,16 +326,6 @@ def _case_count(text: str) -> int:
     return value
 
 
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v > 0.0):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return v
-
-
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of :func:`main` (errors raise instead of exiting)."""
     ap = Parser(
@@ -419,7 +349,7 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--size",
-        type=_positive_float,
+        type=positive_number,
         nargs=2,
         default=(20.0, 20.0),
         metavar=("W", "H"),
@@ -438,8 +368,6 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
         help="what the robot knows of the map in each case (SCENARIO.md)",
     )
     ap.add_argument("--max-tries", type=int_at_least(1), default=200, help="worlds to draw at most")
-    from apf_mujoco.bench.families import FAMILIES  # here: families imports this module
-
     ap.add_argument(
         "--family",
         choices=FAMILIES,
@@ -500,8 +428,6 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
 
 def _main_family(args: argparse.Namespace, name: str) -> int:
     """``--family``: a world of that family (:func:`~apf_mujoco.bench.families.family_scenario`)."""
-    from apf_mujoco.bench.families import write_family
-
     problem = None
     if args.size[0] != args.size[1]:
         problem = (

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from apf_mujoco.planning.geometry import FACE
@@ -163,31 +164,25 @@ def net_force(
     0 gives the traditional APF (eqs. (4), (8), (12)); ``IMPROVED_FIELD`` the
     improved one (eqs. (16), (20) and Figs. 5-6); other masks leave remedies out.
     """
-    fx, fy = _attraction(qx, qy, gx, gy, k, d, field)
-    ax = fx
-    ay = fy
-    rho_g = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
-    for i in range(features.shape[0]):
-        acts, rx, ry, sides[i] = _repulsion(
-            features[i, 0],
-            features[i, 1],
-            features[i, 2],
-            features[i, 3],
-            goal_clearances[i],
-            sides[i],
-            ax,
-            ay,
-            rho_g,
-            eta,
-            rho0,
-            d_ob,
-            d_gr,
-            field,
-        )
-        if acts:
-            fx += rx
-            fy += ry
-    return fx, fy
+    n = features.shape[0]
+    return net_force_rows(
+        qx,
+        qy,
+        gx,
+        gy,
+        np.arange(n),
+        features,
+        n,
+        goal_clearances,
+        sides,
+        k,
+        d,
+        eta,
+        rho0,
+        d_ob,
+        d_gr,
+        field,
+    )
 
 
 @njit(cache=True)

@@ -25,6 +25,17 @@ from apf_mujoco.planning.world import WorldView
 @njit(cache=True)
 def regression_search_indices(path, D0, w):
     """Indices into ``path`` (n, 2) of the RS anchors, first 0 and last n-1."""
+    return tolerant_regression_indices(path, np.full(path.shape[0], np.inf), D0, 1.0, w)
+
+
+@njit(cache=True)
+def tolerant_regression_indices(path, clr, D0, keep_fraction, w):
+    """RS anchors (indices into ``path``) where a chord may replace a stretch of
+    the path when it keeps ``keep_fraction`` of the clearance the stretch had
+    (at most ``D0``; ``clr`` per point). With every ``clr`` infinite and
+    ``keep_fraction`` 1 that is the paper's test, clearance >= ``D0``
+    (:func:`regression_search_indices`); the geodesic way of the rules "ours"
+    is pulled taut with ``tuning.rs_tolerance_fraction``."""
     n = path.shape[0]
     idx = np.empty(max(n, 1), dtype=np.int64)
     idx[0] = 0
@@ -32,10 +43,13 @@ def regression_search_indices(path, D0, w):
     a = 0
     while a < n - 1:
         j = a + 1
+        low = min(D0, clr[a], clr[j])
         while j + 1 < n:
+            need = min(low, clr[j + 1])
             c = segment_clearance(path[a, 0], path[a, 1], path[j + 1, 0], path[j + 1, 1], w)
-            if c < D0:
+            if c < keep_fraction * need:
                 break
+            low = need
             j += 1
         idx[m] = j
         m += 1

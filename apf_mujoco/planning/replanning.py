@@ -58,7 +58,7 @@ from apf_mujoco.planning.escape import Escape, EscapeState, follow_escape
 from apf_mujoco.planning.geodesic import geodesic_way
 from apf_mujoco.planning.moving_obstacles import MIN_HITS, MovingObstacles, evasion
 from apf_mujoco.planning.perception import ObstacleMemory, Scan, _grid_components, scan_obstacles
-from apf_mujoco.planning.planners import PlannerError, PlanResult, finite_point
+from apf_mujoco.planning.plan_result import PlannerError, PlanResult, finite_point
 from apf_mujoco.planning.regression_search import regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
 from apf_mujoco.planning.seen_map import SeenMapEscape, standing_still

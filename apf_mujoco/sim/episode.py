@@ -47,9 +47,10 @@ something, every physics step (so small clearances are exact to a physics step).
 
 Code layout: set-up (:func:`substeps_per_control`, :func:`_ready_scene`), the first
 plan (:func:`_plan_once`, or :func:`_start_replanning` with its :class:`_ReplanHook`),
-the command of a control step (:class:`TrackingControl`: tracker, clearance filter,
-speed governor; shared with the Gymnasium expert :class:`apf_mujoco.envs.expert.ApfPolicy`),
-the loop and the result (:class:`_ClosedLoop`); :func:`run_episode` strings them together.
+the command of a control step (:class:`~apf_mujoco.sim.tracking_control.TrackingControl`:
+tracker, clearance filter, speed governor; shared with the Gymnasium expert
+:class:`apf_mujoco.envs.expert.ApfPolicy`), the loop (:class:`_ClosedLoop`) and its
+:class:`~apf_mujoco.sim.episode_result.EpisodeResult`; :func:`run_episode` strings them together.
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -65,14 +66,10 @@ import numpy as np
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.perception import Scan
 from apf_mujoco.planning.scenario import Case, Scenario
-from apf_mujoco.sim.controller import (
-    PathTracker,
-    moving_clearances,
-    polyline_distance,
-    sensed_clearances,
-    simplify_path,
-)
+from apf_mujoco.sim.controller import PathTracker, polyline_distance
+from apf_mujoco.sim.episode_result import EpisodeResult, _points, goal_winding_deg
 from apf_mujoco.sim.scene import Scene, build_scene
+from apf_mujoco.sim.tracking_control import TrackingControl, known_obstacle_rows
 
 if TYPE_CHECKING:
     from apf_mujoco.planning.planners import PlanResult
@@ -116,154 +113,6 @@ class EpisodeContext:
 
 
 ControlHook = Callable[[EpisodeContext], "np.ndarray | PlanResult | None"]
-
-
-def _json_float(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
-def _points(a: np.ndarray | list[list[float]]) -> list[list[float]]:
-    return [[float(x), float(y)] for x, y in np.asarray(a, dtype=float).reshape(-1, 2)]
-
-
-@dataclass
-class EpisodeResult:
-    """Outcome of one simulated case (the SCENARIO.md result fields plus extras)."""
-
-    scenario: str
-    case: str
-    planner: str
-    success: bool
-    collided: bool
-    #: Length (m) of the driven path (robot positions sampled each control step).
-    path_length: float
-    plan_time_ms: float
-    sim_time_s: float
-    #: "" on success; else the planner's reason, "collision" or "timeout" (replanning:
-    #: also "stalled", "unreachable", "wall_lap").
-    reason: str
-    #: Driven path: the robot position at every control step, [x, y] each.
-    path: list[list[float]]
-    knowledge: str = "known"
-    min_clearance: float = math.inf
-    n_control_steps: int = 0
-    #: The first plan's path (replanned paths are not kept here).
-    planned_path: list[list[float]] = field(default_factory=list)
-    apf_path: list[list[float]] = field(default_factory=list)
-    #: Largest distance (m) of a driven position from the path being followed when it
-    #: was driven (the plan; after a replan, the new path).
-    max_deviation_from_plan: float = 0.0
-    #: Distance (m) from the robot centre to the target when the episode ended.
-    final_distance: float = math.nan
-    #: Geom pairs (robot geom, other geom) in contact when a collision ended the episode.
-    contacts: list[tuple[str, str]] = field(default_factory=list)
-    wall_time_s: float = 0.0
-    n_plans: int = 0
-    #: Per control step: rangefinder distances from the robot centre (inf = no hit).
-    rangefinder_log: list[list[float]] | None = None
-    #: Replanning runs: the planning time of every control step (ms).
-    replan_times_ms: list[float] = field(default_factory=list)
-    #: Replanning runs: the wall-following rule chosen at each stop ("shorter",
-    #: "a"-"d", "seen": the way on the map seen so far).
-    wall_rules: list[str] = field(default_factory=list)
-    #: How far (degrees) the driven path went round the case's goal, net: a lap
-    #: of a wall that encloses it shows as 360 (reason ``wall_lap``).
-    goal_winding_deg: float = 0.0
-    #: Wall time (ms) of preparing the map for the first plan (apart from
-    #: ``plan_time_ms``; :func:`apf_mujoco.planning.planners.prepare`).
-    prepare_ms: float = 0.0
-
-    def replan_stats(self) -> dict[str, float | None]:
-        """Median, 95th percentile and maximum of :attr:`replan_times_ms` (ms;
-        ``None`` without replanning)."""
-        t = np.asarray(self.replan_times_ms, dtype=float)
-        if len(t) == 0:
-            return {"median": None, "p95": None, "max": None}
-        return {
-            "median": float(np.median(t)),
-            "p95": float(np.percentile(t, 95)),
-            "max": float(t.max()),
-        }
-
-    def to_json_dict(self) -> dict[str, Any]:
-        """JSON-ready dict: the SCENARIO.md fields first, then the extras.
-
-        Non-finite numbers (e.g. an ``inf`` rangefinder reading) become ``null``.
-        """
-        out: dict[str, Any] = {
-            "scenario": self.scenario,
-            "case": self.case,
-            "planner": self.planner,
-            "success": bool(self.success),
-            "collided": bool(self.collided),
-            "path_length": _json_float(self.path_length),
-            "plan_time_ms": _json_float(self.plan_time_ms),
-            "prepare_ms": _json_float(self.prepare_ms),
-            "replan_ms": self.replan_stats(),
-            "sim_time_s": _json_float(self.sim_time_s),
-            "reason": self.reason,
-            "path": self.path,
-            "knowledge": self.knowledge,
-            "min_clearance": _json_float(self.min_clearance),
-            "n_control_steps": self.n_control_steps,
-            "planned_path": self.planned_path,
-            "apf_path": self.apf_path,
-            "max_deviation_from_plan": _json_float(self.max_deviation_from_plan),
-            "final_distance": _json_float(self.final_distance),
-            "contacts": [list(c) for c in self.contacts],
-            "wall_time_s": _json_float(self.wall_time_s),
-            "n_plans": self.n_plans,
-            "wall_rules": list(self.wall_rules),
-            "goal_winding_deg": float(self.goal_winding_deg),
-        }
-        if self.replan_times_ms:
-            t = np.asarray(self.replan_times_ms)
-            out["replan_ms_median"] = float(np.median(t))
-            out["replan_ms_max"] = float(t.max())
-        if self.rangefinder_log is not None:
-            out["rangefinder_log"] = [[_json_float(v) for v in row] for row in self.rangefinder_log]
-        return out
-
-
-def goal_winding_deg(path: np.ndarray, goal: Any) -> float:
-    """The net angle (degrees, >= 0) the polyline ``path`` turns round ``goal``."""
-    rel = np.asarray(path, dtype=float).reshape(-1, 2) - np.asarray(goal, dtype=float)
-    if len(rel) < 2:
-        return 0.0
-    a = np.arctan2(rel[:, 1], rel[:, 0])
-    turn = (np.diff(a) + np.pi) % (2.0 * np.pi) - np.pi
-    return abs(math.degrees(float(turn.sum())))
-
-
-def _drive_path(plan_path: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """The path to track: ``plan_path``, starting exactly at ``start`` (the robot)."""
-    path = np.asarray(plan_path, dtype=float).reshape(-1, 2)
-    if len(path) == 0 or np.linalg.norm(path[0] - start) > 1e-9:
-        path = np.vstack([start, path])
-    return path
-
-
-def _simplified(path: np.ndarray, scenario: Scenario, case: Case) -> np.ndarray:
-    """``path`` without the loops and cusps an APF sequence leaves (back and forth
-    between two points, circling back), cut only where the shortcut is at least as
-    clear in the case's a-priori C-space as what it replaces (:func:`simplify_path`)."""
-    from apf_mujoco.planning.world import WorldView  # lazy: the planner is heavy
-
-    world = WorldView.for_case(scenario, case)
-    return simplify_path(path, world.segment_clearance, 0.5 * scenario.params.step)
-
-
-def known_obstacle_rows(scene: Scene, knowledge: str) -> np.ndarray:
-    """Rows of ``scene.obstacle_geom_ids`` the tracker's clearance filter may use: what
-    the robot knows of the map (``known``: everything, moving obstacles where they are
-    now; ``partial``: walls and static obstacles; ``unknown``: nothing)."""
-    ids = scene.obstacle_geom_ids
-    if knowledge == "known":
-        return np.arange(len(ids))
-    if knowledge == "partial":
-        mapped = np.concatenate([scene.wall_geom_ids, scene.static_obstacle_geom_ids])
-        return np.flatnonzero(np.isin(ids, mapped))
-    return np.zeros(0, dtype=int)
 
 
 def needs_replanning(scenario: Scenario, case: Case) -> bool:
@@ -420,111 +269,6 @@ def _plan_failed(
         path=_points(start),
         final_distance=float(np.linalg.norm(np.array(case.goal, dtype=float) - start)),
         wall_time_s=time.perf_counter() - wall0,
-    )
-
-
-class TrackingControl:
-    """The command side of one control step of :func:`run_episode`.
-
-    It drives ``path`` (the first plan, from ``start``: default ``case.start``) with a
-    :class:`~apf_mujoco.sim.controller.PathTracker`: a one-shot plan (``governed``
-    false) without its loops and cusps when ``cut_loops`` (:func:`simplify_path`),
-    the clearance filter on the obstacle rows ``rows`` (:func:`known_obstacle_rows`),
-    and, when ``governed`` (plans change under the robot), the rangefinder speed
-    governor. :meth:`follow` hands over a new path (a replan), :meth:`command` turns
-    the robot position into the velocity command of this control step.
-
-    The episode loop and the Gymnasium expert (:class:`apf_mujoco.envs.expert.ApfPolicy`)
-    both use it, so that they command the robot alike.
-    """
-
-    def __init__(
-        self,
-        scenario: Scenario,
-        case: Case,
-        path: np.ndarray,
-        *,
-        control_dt: float,
-        goal_tol: float,
-        max_accel: float,
-        response_time: float,
-        governed: bool,
-        rows: np.ndarray,
-        cut_loops: bool = True,
-        start: np.ndarray | None = None,
-        sensed_filter: bool = True,
-    ) -> None:
-        planned = np.asarray(path, dtype=float).reshape(-1, 2)
-        first = np.array(case.start if start is None else start, dtype=float)
-        drive = _drive_path(planned, first)
-        if cut_loops and not governed:  # a one-shot plan in the case's own map
-            drive = _simplified(drive, scenario, case)
-        self.tracker = PathTracker(
-            drive,
-            scenario.robot.max_speed,
-            max_accel,
-            goal_tol,
-            control_dt=control_dt,
-            response_time=response_time,
-        )
-        self.governed = governed
-        self.rows = np.asarray(rows, dtype=int)
-        #: Governed without a map (unknown worlds): the clearance filter holds the
-        #: robot off the rangefinder hits instead (:func:`sensed_clearances`).
-        self.sensed_filter = sensed_filter
-        #: The moving obstacles of the latest plan (:meth:`follow`): the clearance
-        #: filter holds the robot's approach *relative* to each (:func:`moving_clearances`).
-        self.moving: np.ndarray | None = None
-
-    def follow(
-        self, path: np.ndarray, position: np.ndarray, moving: np.ndarray | None = None
-    ) -> None:
-        """Track ``path`` from now on, starting at the robot's ``position``;
-        ``moving``: the moving obstacles the plan saw (:attr:`PlanResult.moving`)."""
-        self.tracker.reset(_drive_path(np.asarray(path, float), position))
-        self.moving = moving
-
-    def command(
-        self,
-        position: np.ndarray,
-        obstacle_gaps: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
-        hits: Callable[[], np.ndarray],
-        radius: float,
-    ) -> np.ndarray:
-        """The velocity command (vx, vy) for the robot at ``position``.
-
-        ``obstacle_gaps(position)``: the gaps and normals of every obstacle row
-        (:meth:`Scene.obstacle_gaps`; read only when the filter has rows);
-        ``hits()``: the rangefinder hit points (:meth:`Scene.rangefinder_hits`; read
-        only when ``governed``); ``radius``: the robot radius.
-        """
-        clearances = None
-        if len(self.rows):
-            gaps, normals = obstacle_gaps(position)
-            clearances = (gaps[self.rows], normals[self.rows])
-        if self.governed:
-            seen = hits()
-            if clearances is None and self.sensed_filter:  # no map: the filter on the hits
-                clearances = sensed_clearances(position, seen, radius)
-            if self.moving is not None and len(self.moving):
-                clearances = _with_moving(
-                    clearances, moving_clearances(position, self.moving, radius)
-                )
-            return self.tracker.command(position, seen, radius, clearances=clearances)
-        return self.tracker.command(position, clearances=clearances)
-
-
-def _with_moving(
-    clearances: tuple[np.ndarray, ...] | None, moving: tuple[np.ndarray, np.ndarray, np.ndarray]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The clearance filter's static ``clearances`` (closing speed 0) and ``moving`` ones."""
-    if clearances is None:
-        return moving
-    gaps, normals = clearances[0], clearances[1]
-    return (
-        np.concatenate([gaps, moving[0]]),
-        np.vstack([normals, moving[1]]),
-        np.concatenate([np.zeros(len(gaps)), moving[2]]),
     )
 
 

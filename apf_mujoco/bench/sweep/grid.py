@@ -1,0 +1,301 @@
+"""The grid of a sweep: its options (:class:`SweepConfig`), checked, and the key of each world.
+
+A world of the grid is keyed by :class:`WorldKey` (mode, family, size, seed,
+planner, knowledge). Seeds are half-open ranges, as Python's ``range``
+(:func:`parse_seeds`); ``--shard i/N`` (:func:`parse_shard`) keeps the worlds
+whose key hashes to i modulo N (:meth:`WorldKey.shard`, a CRC-32 of the key's
+fields), so a world's shard depends on nothing but its key and N. A bad
+option is a :class:`SweepError` naming it.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+from apf_mujoco.bench.families import FAMILIES, MAX_SIZE, MIN_SIZE
+from apf_mujoco.planning.mechanisms import MECHANISMS
+from apf_mujoco.planning.planners import PLANNERS
+from apf_mujoco.planning.replanning import REPLANNERS
+from apf_mujoco.planning.scenario import KNOWLEDGE_LEVELS, RULE_SETS, Tuning
+
+#: ``plan``: geometry only; ``run``: MuJoCo episodes.
+MODES: tuple[str, ...] = ("plan", "run")
+#: How the optimum is found: the family benchmark's visibility graph, or not at all.
+OPTIMUM_METHODS: tuple[str, ...] = ("visibility", "none")
+#: Robot radius of the generated worlds (m), the families' default.
+ROBOT_RADIUS = 0.2
+#: Most seeds in one sweep, most shards.
+MAX_SEEDS = 100_000
+MAX_SHARDS = 1_000_000
+#: The most moving cylinders per world (``--movers``).
+MAX_MOVERS = 20
+
+
+class SweepError(ValueError):
+    """A bad sweep option or output; ``option`` names it (``--seeds``), the message says why."""
+
+    def __init__(self, option: str, message: str) -> None:
+        self.option = option
+        self.message = message
+        super().__init__(f"{option}: {message}")
+
+    def __reduce__(self) -> tuple:  # picklable: it may cross a process pool
+        return (type(self), (self.option, self.message))
+
+
+class WorldKey(NamedTuple):
+    """What identifies one world of a sweep (one line of its output)."""
+
+    mode: str
+    family: str
+    size: float
+    seed: int
+    planner: str
+    knowledge: str
+
+    def shard(self, n: int) -> int:
+        """The shard (0..n-1) of this world among ``n``: a CRC-32 of its fields mod ``n``
+        (the same on every machine and Python version)."""
+        text = "|".join(
+            (
+                self.mode,
+                self.family,
+                repr(float(self.size)),
+                str(int(self.seed)),
+                self.planner,
+                self.knowledge,
+            )
+        )
+        return zlib.crc32(text.encode()) % n
+
+    def label(self) -> str:
+        """``maze 20 m seed 3 improved-apf-rs known (plan)``."""
+        return (
+            f"{self.family} {self.size:g} m seed {self.seed} {self.planner} "
+            f"{self.knowledge} ({self.mode})"
+        )
+
+
+def key_of(row: Mapping[str, Any]) -> WorldKey:
+    """The :class:`WorldKey` of a row (KeyError/TypeError/ValueError when it has none)."""
+    return WorldKey(
+        str(row["mode"]),
+        str(row["family"]),
+        float(row["size"]),
+        int(row["seed"]),
+        str(row["planner"]),
+        str(row["knowledge"]),
+    )
+
+
+def parse_seeds(text: str) -> tuple[int, int]:
+    """``"A:B"`` -> ``(A, B)``: the seeds A, A+1, ..., B-1 (half-open, as ``range``);
+    ``"A"`` alone is ``A:A+1``. :class:`ValueError` unless 0 <= A < B."""
+    a_text, sep, b_text = str(text).partition(":")
+    try:
+        a = int(a_text)
+        b = int(b_text) if sep else a + 1
+    except ValueError:
+        raise ValueError(
+            f"expected A:B (seeds A..B-1, half-open) or one seed A, whole numbers, got {text!r}"
+        ) from None
+    if a < 0 or b <= a:
+        raise ValueError(f"expected 0 <= A < B in A:B (seeds A..B-1, half-open), got {text!r}")
+    if b - a > MAX_SEEDS:
+        raise ValueError(f"at most {MAX_SEEDS} seeds in one sweep, got {b - a} in {text!r}")
+    return a, b
+
+
+def parse_shard(text: str) -> tuple[int, int]:
+    """``"i/N"`` -> ``(i, N)`` with 0 <= i < N; :class:`ValueError` otherwise."""
+    i_text, sep, n_text = str(text).partition("/")
+    try:
+        if not sep:
+            raise ValueError
+        i, n = int(i_text), int(n_text)
+    except ValueError:
+        raise ValueError(f"expected i/N (shard i of N, 0 <= i < N), got {text!r}") from None
+    if not 1 <= n <= MAX_SHARDS:
+        raise ValueError(f"N must be in 1..{MAX_SHARDS} in i/N, got {text!r}")
+    if not 0 <= i < n:
+        raise ValueError(f"expected 0 <= i < N in i/N (shards are numbered from 0), got {text!r}")
+    return i, n
+
+
+def _unique(values: Iterable[Any]) -> tuple[Any, ...]:
+    return tuple(dict.fromkeys(values))
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """The grid of a sweep and the settings every one of its worlds is run with.
+
+    ``seeds`` is the half-open range ``(A, B)``; ``shard`` is ``(i, N)``.
+    ``time_limit`` (simulated s per case, ``run`` mode) of ``None`` keeps the
+    cases' own (120 s); ``rules`` of ``None`` the default :class:`Tuning` rules.
+    Bad values raise :class:`SweepError` naming the option.
+    """
+
+    families: tuple[str, ...] = FAMILIES
+    sizes: tuple[float, ...] = (20.0,)
+    seeds: tuple[int, int] = (0, 3)
+    planners: tuple[str, ...] = ("improved-apf-rs",)
+    knowledge: tuple[str, ...] = ("known",)
+    mode: str = "plan"
+    cases: int = 3
+    optimum: str = "visibility"
+    optimum_time_limit: float = 30.0
+    time_limit: float | None = None
+    rules: str | None = None
+    without: tuple[str, ...] = ()
+    shard: tuple[int, int] = (0, 1)
+    #: Moving cylinders across the cases' ways (the families' ``movers`` option).
+    movers: int = 0
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        for name in ("families", "planners", "knowledge", "without"):
+            value = getattr(self, name)
+            set_(self, name, _unique((value,) if isinstance(value, str) else value))
+        try:
+            set_(self, "sizes", _unique(float(s) for s in self.sizes))
+        except (TypeError, ValueError):
+            raise SweepError("--sizes", f"expected numbers, got {self.sizes!r}") from None
+        set_(self, "seeds", tuple(self.seeds))
+        set_(self, "shard", tuple(self.shard))
+        self.check()
+        self._check_movers()
+
+    def check(self) -> None:
+        """Raise :class:`SweepError` naming the first bad option."""
+
+        def each(option: str, values: Sequence[Any], known: Sequence[Any]) -> None:
+            bad = [v for v in values if v not in known]
+            if not values or bad:
+                what = f"unknown {bad[0]!r}" if bad else "none given"
+                raise SweepError(option, f"{what}; choose from {', '.join(map(str, known))}")
+
+        each("--families", self.families, FAMILIES)
+        each("--planners", self.planners, PLANNERS)
+        each("--knowledge", self.knowledge, KNOWLEDGE_LEVELS)
+        if self.mode not in MODES:
+            raise SweepError("--mode", f"unknown {self.mode!r}; choose from {', '.join(MODES)}")
+        if not self.sizes or not all(
+            math.isfinite(s) and MIN_SIZE <= s <= MAX_SIZE for s in self.sizes
+        ):
+            raise SweepError(
+                "--sizes", f"each in {MIN_SIZE:g}..{MAX_SIZE:g} m, got {list(self.sizes)!r}"
+            )
+        a, b = _pair_of_ints("--seeds", self.seeds)
+        if a < 0 or b <= a or b - a > MAX_SEEDS:
+            raise SweepError("--seeds", f"expected 0 <= A < B (seeds A..B-1), got {a}:{b}")
+        i, n = _pair_of_ints("--shard", self.shard)
+        if not (1 <= n <= MAX_SHARDS and 0 <= i < n):
+            raise SweepError("--shard", f"expected 0 <= i < N, got {i}/{n}")
+        if isinstance(self.cases, bool) or not isinstance(self.cases, int):
+            raise SweepError("--cases", f"expected a whole number, got {self.cases!r}")
+        if not 1 <= self.cases <= 1000:
+            raise SweepError("--cases", f"expected 1..1000 cases per world, got {self.cases}")
+        if self.optimum not in OPTIMUM_METHODS:
+            raise SweepError(
+                "--optimum", f"unknown {self.optimum!r}; choose from {', '.join(OPTIMUM_METHODS)}"
+            )
+        if not (_is_number(self.optimum_time_limit) and self.optimum_time_limit > 0):
+            raise SweepError(
+                "--optimum-time-limit", f"expected seconds > 0, got {self.optimum_time_limit!r}"
+            )
+        if self.time_limit is not None and not (
+            _is_number(self.time_limit) and self.time_limit > 0
+        ):
+            raise SweepError("--time-limit", f"expected seconds > 0, got {self.time_limit!r}")
+        if self.rules is not None and self.rules not in RULE_SETS:
+            raise SweepError(
+                "--rules", f"unknown {self.rules!r}; choose from {', '.join(RULE_SETS)}"
+            )
+        each_without = [m for m in self.without if m not in MECHANISMS]
+        if each_without:
+            raise SweepError(
+                "--without", f"unknown {each_without[0]!r}; choose from {', '.join(MECHANISMS)}"
+            )
+        if self.mode == "plan" and self.knowledge != ("known",):
+            other = next(k for k in self.knowledge if k != "known")
+            raise SweepError(
+                "--knowledge",
+                f"{other!r} needs --mode run: plan mode plans on the whole static map, as "
+                "'apf-mujoco plan' does, so every knowledge level would give the known-map plan",
+            )
+        if self.mode == "run" and set(self.knowledge) - {"known"}:
+            one_shot = [p for p in self.planners if p not in REPLANNERS]
+            if one_shot:
+                raise SweepError(
+                    "--planners",
+                    f"{one_shot[0]!r} cannot replan every step, which knowledge "
+                    f"{', '.join(k for k in self.knowledge if k != 'known')} needs in run "
+                    f"mode; replanning planners: {', '.join(REPLANNERS)}",
+                )
+
+    def _check_movers(self) -> None:
+        m = self.movers
+        if isinstance(m, bool) or not isinstance(m, int) or not 0 <= m <= MAX_MOVERS:
+            raise SweepError("--movers", f"expected a whole number 0..{MAX_MOVERS}, got {m!r}")
+        if m and self.mode == "plan":
+            raise SweepError(
+                "--movers", "moving obstacles need --mode run: plan mode plans on the static map"
+            )
+
+    def settings(self) -> dict[str, Any]:
+        """What every row of this sweep's mode must share to be mixed in one file
+        (everything but the key): written into each row, compared on resume."""
+        out: dict[str, Any] = {
+            "cases": self.cases,
+            "robot_radius": ROBOT_RADIUS,
+            "optimum": self.optimum,
+            "optimum_time_limit_s": float(self.optimum_time_limit),
+            "rules": self.rules or Tuning().rules,
+            "without": sorted(self.without),
+        }
+        if self.mode == "run":
+            out["time_limit_s"] = None if self.time_limit is None else float(self.time_limit)
+        if self.movers:  # absent when 0: files written before the option stay resumable
+            out["movers"] = self.movers
+        return out
+
+    def grid(self) -> list[WorldKey]:
+        """Every world of the whole grid (all shards), in the order they are run: seed,
+        then family, size, planner and knowledge (each in its canonical order), so an
+        interrupted sweep has every family of its first seeds."""
+        families = [f for f in FAMILIES if f in self.families]
+        planners = [p for p in PLANNERS if p in self.planners]
+        knowledge = [k for k in KNOWLEDGE_LEVELS if k in self.knowledge]
+        return [
+            WorldKey(self.mode, f, s, seed, p, k)
+            for seed in range(*self.seeds)
+            for f in families
+            for s in sorted(self.sizes)
+            for p in planners
+            for k in knowledge
+        ]
+
+    def worlds(self) -> list[WorldKey]:
+        """The worlds of this shard (:meth:`WorldKey.shard`), in :meth:`grid` order."""
+        i, n = self.shard
+        grid = self.grid()
+        return grid if n == 1 else [k for k in grid if k.shard(n) == i]
+
+
+def _pair_of_ints(option: str, value: Any) -> tuple[int, int]:
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        raise SweepError(option, f"expected two whole numbers, got {value!r}") from None
+    if any(isinstance(v, bool) or not isinstance(v, int) for v in (a, b)):
+        raise SweepError(option, f"expected two whole numbers, got {value!r}")
+    return a, b
+
+
+def _is_number(v: Any) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)

@@ -1,0 +1,169 @@
+"""MovingAI benchmark maps (``.map``) and their problems (``.scen``).
+
+A map: ``type octile``, ``height H``, ``width W``, ``map``, then H rows of W
+characters; ``.``, ``G`` and ``S`` are passable, ``@``, ``O``, ``T`` and ``W``
+blocked. A ``.scen`` file: ``version 1``, then one tab-separated problem a line:
+``bucket map width height start_x start_y goal_x goal_y optimal_length``, x the
+column, y the row from the top.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from apf_mujoco.maps.errors import _fail
+from apf_mujoco.maps.files import MAX_TEXT_BYTES, _check_side, _text_lines
+from apf_mujoco.maps.grid import GridMap
+
+#: MovingAI terrain: passable, and every character allowed.
+_PASSABLE = b".GS"
+_TERRAIN = b".GS@OTW"
+
+
+@dataclass(frozen=True)
+class ScenPair:
+    """One problem of a MovingAI ``.scen`` file (cells: x the column, y the row from the top)."""
+
+    line: int
+    bucket: int
+    start: tuple[int, int]
+    goal: tuple[int, int]
+    optimal_length: float
+
+
+def read_movingai_map(path: str | os.PathLike[str]) -> GridMap:
+    """A MovingAI ``.map`` file: ``.``, ``G``, ``S`` passable; ``@ O T W`` blocked."""
+    lines = _text_lines(path, MAX_TEXT_BYTES, "MovingAI map")
+    rows, cols, i = _movingai_header(path, lines)
+    _check_side(path, rows, cols)
+    cells = _movingai_cells(path, lines[i + 1 :], i + 2, rows, cols)
+    known = np.isin(cells, np.frombuffer(_TERRAIN, dtype=np.uint8))
+    if not known.all():
+        r, c = (int(v) for v in np.argwhere(~known)[0])
+        raise _fail(
+            path,
+            f"line {i + 2 + r}, column {c + 1}: unknown terrain {chr(cells[r, c])!r} "
+            f"(passable . G S, blocked @ O T W)",
+        )
+    passable = np.isin(cells, np.frombuffer(_PASSABLE, dtype=np.uint8))
+    return GridMap(
+        occupied=~passable,
+        cell_size=1.0,
+        source=os.fspath(path),
+        kind="movingai",
+        files=(os.fspath(path),),
+    )
+
+
+def _movingai_header(path: str | os.PathLike[str], lines: list[str]) -> tuple[int, int, int]:
+    """``(height, width, index of the 'map' line)`` of a map's header."""
+    header: dict[str, int] = {}
+    i = 0
+    # line 1: type octile; then height and width in any order; then 'map'
+    for i, raw in enumerate(lines):
+        words = raw.split()
+        where = f"line {i + 1}"
+        if not words and i > 0:
+            continue
+        if i == 0:
+            if words != ["type", "octile"]:
+                raise _fail(
+                    path, f"{where}: expected 'type octile' (a MovingAI map), got {raw[:40]!r}"
+                )
+            continue
+        if words == ["map"]:
+            break
+        if len(words) != 2 or words[0] not in ("height", "width") or words[0] in header:
+            raise _fail(path, f"{where}: expected 'height H', 'width W' or 'map', got {raw[:40]!r}")
+        try:
+            header[words[0]] = int(words[1])
+        except ValueError:
+            raise _fail(
+                path, f"{where}: {words[0]} must be a whole number, got {words[1][:20]!r}"
+            ) from None
+    else:
+        raise _fail(path, "no 'map' line: the header ends before the map")
+    for key in ("height", "width"):
+        if key not in header:
+            raise _fail(path, f"header: missing '{key}'")
+    return header["height"], header["width"], i
+
+
+def _movingai_cells(
+    path: str | os.PathLike[str], body: list[str], first_line: int, rows: int, cols: int
+) -> np.ndarray:
+    """The map rows (``body``, from line number ``first_line``) as a (rows, cols) byte grid."""
+    body = list(body)
+    while body and not body[-1].strip():
+        body.pop()
+    if len(body) < rows:
+        raise _fail(path, f"{len(body)} map rows, height {rows} expected")
+    if len(body) > rows:
+        raise _fail(path, f"line {first_line + rows}: more rows than the height {rows}")
+    for r, row in enumerate(body):
+        row = row.rstrip()
+        if len(row) != cols:
+            raise _fail(
+                path, f"line {first_line + r}: row of {len(row)} characters, width {cols} expected"
+            )
+        body[r] = row
+    return np.frombuffer("".join(body).encode("ascii"), dtype=np.uint8).reshape(rows, cols)
+
+
+def read_scen(path: str | os.PathLike[str], grid: GridMap | None = None) -> list[ScenPair]:
+    """The problems of a MovingAI ``.scen`` file (``version 1``), each checked against
+    ``grid``'s size when given (cells inside the map, width and height equal)."""
+    lines = _text_lines(path, MAX_TEXT_BYTES, "MovingAI scenario file")
+    n = 0
+    while n < len(lines) and not lines[n].strip():
+        n += 1
+    if n == len(lines) or lines[n].split() not in (["version", "1"], ["version", "1.0"]):
+        got = lines[n][:40] if n < len(lines) else ""
+        raise _fail(
+            path, f"line {n + 1}: expected 'version 1' (a MovingAI .scen file), got {got!r}"
+        )
+    return [
+        _scen_pair(path, k + 1, lines[k], grid)
+        for k in range(n + 1, len(lines))
+        if lines[k].strip()
+    ]
+
+
+def _scen_pair(path: str | os.PathLike[str], line: int, raw: str, grid: GridMap | None) -> ScenPair:
+    """The problem on line ``line`` of a ``.scen`` file (checked against ``grid``)."""
+    where = f"line {line}"
+    fields = raw.rstrip("\n").split("\t")
+    if len(fields) != 9:
+        fields = raw.split()
+    if len(fields) != 9:
+        raise _fail(
+            path,
+            f"{where}: expected 9 tab-separated fields (bucket map width height start_x "
+            f"start_y goal_x goal_y optimal_length), got {len(fields)}",
+        )
+    try:
+        bucket, width, height, sx, sy, gx, gy = (int(fields[j]) for j in (0, 2, 3, 4, 5, 6, 7))
+        optimal = float(fields[8])
+    except ValueError:
+        raise _fail(
+            path,
+            f"{where}: bucket, sizes and coordinates must be whole numbers, "
+            "optimal_length a number",
+        ) from None
+    if not (math.isfinite(optimal) and optimal >= 0.0) or bucket < 0:
+        raise _fail(path, f"{where}: bucket and optimal_length must be >= 0")
+    if grid is not None:
+        rows, cols = grid.shape
+        if (width, height) != (cols, rows):
+            raise _fail(
+                path,
+                f"{where}: map size {width} x {height} does not match the map ({cols} x {rows})",
+            )
+        for label, x, y in (("start", sx, sy), ("goal", gx, gy)):
+            if not (0 <= x < cols and 0 <= y < rows):
+                raise _fail(path, f"{where}: {label} ({x}, {y}) outside the {cols} x {rows} map")
+    return ScenPair(line, bucket, (sx, sy), (gx, gy), optimal)

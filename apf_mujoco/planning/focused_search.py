@@ -1,0 +1,82 @@
+"""The geodesic search in A*'s order, with a work budget (seen maps).
+
+On big grids of views with sensed points -- mostly unseen, so open, space --
+the search from the goal (:mod:`apf_mujoco.planning.grid_search`) runs in A*'s
+order towards the cells asked about: the same distances, fewer cells settled
+where the way is mostly open; and it may stop after a budget of settled cells,
+to go on where it stopped at the next control step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from apf_mujoco.planning.binary_heap import grown, heap_pop, heap_push, heapify
+from apf_mujoco.planning.geodesic_grid import _move_cost
+from apf_mujoco.planning.grid_search import _mark_targets, _settle
+
+
+@njit(cache=True, inline="always")
+def _to_box(c, W, pad, h, box):
+    """Distance (m) from the centre of the padded cell ``c`` (grid ``W`` cells
+    wide) to the rectangle ``box`` = [x0, y0, x1, y1] (0 inside it)."""
+    x = (c % W - pad + 0.5) * h
+    y = (c // W - pad + 0.5) * h
+    dx = max(box[0] - x, 0.0, x - box[2])
+    dy = max(box[1] - y, 0.0, y - box[3])
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def _rekey(hk, hv, size, dist, W, pad, h, box):
+    """Key the heap's entries for a new target ``box``, and heapify."""
+    for k in range(size):
+        hk[k] = dist[hv[k]] + _to_box(hv[k], W, pad, h, box)
+    heapify(hk, hv, size)
+
+
+@njit(cache=True)
+def _focused_search(
+    clr, margin, D0, cost, dist, nxt, done, hk, hv, state, touched, delta, via1, via2,
+    length, h, W, pad, mark, stamp, targets, allowed, bound, box, max_settled,
+):  # fmt: skip
+    """:func:`~apf_mujoco.planning.grid_search._search` in A*'s order: the queue
+    is a binary heap keyed by the distance from the goal plus the straight
+    distance on to the bounding ``box`` of the targets. That is a lower bound
+    of the way on (a move costs at least its length) which changes by at most
+    a move's length from cell to cell, so a settled cell's distance is exact,
+    as in Dijkstra's order; the search stops once the least key passes
+    ``bound``, or after ``max_settled`` cells (a work budget; negative: none).
+    ``state`` holds [heap entries, cells touched]; ``touched`` lists every cell
+    whose distance was set. Returns the heap, ``touched`` (grown if needed) and
+    how many cells it settled."""
+    size, n_touched = state[0], state[1]
+    left = _mark_targets(targets, done, mark, stamp)
+    settled = 0
+    while size > 0 and left > allowed and hk[0] <= bound and settled != max_settled:
+        _, c = heap_pop(hk, hv, size)
+        size -= 1
+        if done[c]:
+            continue
+        settled, left, d, fc = _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left)
+        for mv in range(delta.shape[0]):
+            cc = c + delta[mv]
+            if done[cc]:
+                continue
+            nd = d + _move_cost(clr, margin, D0, cost, c, cc, via1[mv], via2[mv], length[mv], fc)
+            if nd < dist[cc]:
+                if dist[cc] == np.inf:
+                    touched = grown(touched, n_touched)
+                    touched[n_touched] = cc
+                    n_touched += 1
+                dist[cc] = nd
+                nxt[cc] = c
+                hk = grown(hk, size)
+                hv = grown(hv, size)
+                heap_push(hk, hv, size, nd + _to_box(cc, W, pad, h, box), cc)
+                size += 1
+    state[0], state[1] = size, n_touched
+    return hk, hv, touched, settled

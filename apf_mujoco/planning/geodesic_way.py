@@ -1,0 +1,147 @@
+"""The geodesic way to a goal: fields memoised per world view, pulled taut.
+
+:func:`geodesic_field` gives the
+:class:`~apf_mujoco.planning.geodesic_field.GeodesicField` of a goal (built
+once per world view, on the grid's shared clearances and search arrays) and
+decides how its searches run: kept to a corridor on big known maps
+(:func:`uses_corridor`), in A*'s order on big seen maps
+(:func:`uses_focused_search`). :func:`geodesic_way` follows the field from a
+point to the goal and pulls the grid way taut on the exact geometry (the
+regression search of Section 3.4, with ``tuning.rs_tolerance_fraction``), so
+its points are checked against the true obstacles, never against the grid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from apf_mujoco.planning.corridor import CoarseGraph, coarse_graph
+from apf_mujoco.planning.geodesic_field import GeodesicField
+from apf_mujoco.planning.geodesic_grid import _PAD, _grid_shape, _near_cells, clearance_grid
+from apf_mujoco.planning.regression_search import tolerant_regression_indices
+from apf_mujoco.planning.scenario import Params, Tuning
+from apf_mujoco.planning.search_arrays import _pool
+from apf_mujoco.planning.world import WorldView
+
+
+def _big_grid(world: WorldView, tuning: Tuning) -> bool:
+    """A grid of more than ``tuning.geodesic_corridor_cells`` cells: there the
+    searches are shaped for speed (a corridor on known maps, A*'s order on
+    seen maps); smaller grids keep the plain search, and their ways."""
+    _, nx, ny = _grid_shape(world, tuning)
+    return nx * ny > tuning.geodesic_corridor_cells
+
+
+def uses_focused_search(world: WorldView, tuning: Tuning) -> bool:
+    """Whether the geodesic searches of ``world`` run in A*'s order
+    (:func:`~apf_mujoco.planning.focused_search._focused_search`): on big grids
+    of views with sensed points."""
+    return len(world.points) > 0 and _big_grid(world, tuning)
+
+
+def uses_corridor(world: WorldView, tuning: Tuning) -> bool:
+    """Whether the geodesic searches of ``world`` keep to a corridor
+    (:mod:`apf_mujoco.planning.corridor`): on known maps whose grid has more
+    than ``tuning.geodesic_corridor_cells`` cells, unless ``geodesic_corridor``
+    is switched off."""
+    if not tuning.enabled("geodesic_corridor") or len(world.points):
+        return False
+    return _big_grid(world, tuning)
+
+
+def map_graph(world: WorldView, params: Params, tuning: Tuning) -> CoarseGraph:
+    """The coarse graph of ``world``'s geodesic grid (built once per view)."""
+    h, _, _ = _grid_shape(world, tuning)
+    margin = max(tuning.min_wall_offset, 0.0)
+    key = (h, params.D0, margin, tuning.clearance_cost)
+    memo = world.memo("coarse_graph")
+    if key not in memo:
+        clr = clearance_grid(world, h, params.D0)
+        memo[key] = coarse_graph(clr, margin, _PAD, h, params.D0, tuning.clearance_cost)
+    return memo[key]
+
+
+def prepare_geodesic(world: WorldView, params: Params, tuning: Tuning) -> None:
+    """Build the map's part of every geodesic search now: the grid's clearances
+    and, where the searches keep to a corridor, its coarse graph."""
+    h, _, _ = _grid_shape(world, tuning)
+    _pool(clearance_grid(world, h, params.D0).size).reserve()
+    if uses_corridor(world, tuning):
+        map_graph(world, params, tuning)
+
+
+def geodesic_field(
+    world: WorldView, goal: Sequence[float], params: Params, tuning: Tuning
+) -> GeodesicField | None:
+    """The :class:`GeodesicField` to ``goal`` (memoised per world view), or
+    ``None`` when no free cell sees the goal.
+
+    A move costs its length times ``1 + tuning.clearance_cost * (D0 - c) / D0``
+    where its clearance ``c`` is below ``D0``: the way keeps ``D0`` from the walls
+    where that is cheap, and goes closer -- down to ``tuning.min_wall_offset`` --
+    where keeping it would be a detour (gaps narrower than the robot plus ``2 D0``).
+    On large known maps (:func:`uses_corridor`) each search keeps to a corridor.
+    """
+    g = np.asarray(goal, dtype=np.float64)
+    h, _, _ = _grid_shape(world, tuning)
+    D0 = params.D0
+    margin = max(tuning.min_wall_offset, 0.0)
+    corridor = uses_corridor(world, tuning)
+    key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost, corridor)
+    memo = world.memo("geodesic")
+    if key in memo:
+        return memo[key]
+    clr = clearance_grid(world, h, D0)
+    reach = 2.5 * h + D0
+    seeds, seed_d = _near_cells(
+        float(g[0]), float(g[1]), reach, clr, _PAD, margin, h, world.kernel, 0.0
+    )
+    field = None
+    if len(seeds):
+        graph = map_graph(world, params, tuning) if corridor else None
+        # big seen maps (mostly unseen, so open, space) in A*'s order
+        field = GeodesicField(
+            g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
+            _pool(clr.size), focused=uses_focused_search(world, tuning),
+        )  # fmt: skip
+    memo[key] = field
+    while len(memo) > _FIELDS_KEPT:  # small: the per-cell arrays are the pool's
+        memo.pop(next(iter(memo)))
+    return field
+
+
+#: Fields (goals) kept per world view.
+_FIELDS_KEPT = 16
+
+
+def geodesic_way(
+    world: WorldView, q: Sequence[float], goal: Sequence[float], params: Params, tuning: Tuning
+) -> np.ndarray | None:
+    """The geodesic from ``q`` to ``goal`` as a taut polyline (its vertices where
+    the way turns round a wall), or ``None`` when the grid does not connect them."""
+    field = geodesic_field(world, goal, params, tuning)
+    return None if field is None else way_on(field, world, q, params, tuning)
+
+
+def way_on(
+    field: GeodesicField, world: WorldView, q: Sequence[float], params: Params, tuning: Tuning
+) -> np.ndarray | None:
+    """:func:`geodesic_way` on ``field`` (its grid may be of an earlier view of
+    the world than ``world``, on which the way is pulled taut): ``None`` when
+    the grid does not connect ``q`` to the goal, or the field's work budget ran
+    out first (then ``field.exhausted``)."""
+    qa = np.asarray(q, dtype=np.float64)
+    g = field.goal
+    field.exhausted = False
+    c = field.entry(world, qa)
+    if c < 0:
+        return None
+    cells = field.cells_to_goal(c)
+    pts = np.vstack([qa[None], field.centres(cells), g[None]])
+    j, i = np.divmod(cells, field.shape[1])
+    clr = np.concatenate([[world.clearance(qa)], field.clearance[j, i], [world.clearance(g)]])
+    keep = 1.0 - tuning.rs_tolerance_fraction
+    # greedy shortcuts of the grid way (RS, Section 3.4)
+    return pts[tolerant_regression_indices(pts, clr, params.D0, keep, world.kernel)]

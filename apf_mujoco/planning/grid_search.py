@@ -1,0 +1,106 @@
+"""Dijkstra's search from the goal over the geodesic grid, in a bucket queue.
+
+The search runs on demand
+(:class:`~apf_mujoco.planning.geodesic_field.GeodesicField`): it stops as soon
+as the cells asked about are settled and is resumed by the next question,
+settling the cells in the order one search would. Settling a cell
+(:func:`_settle`) and the cost of its 16 moves
+(:mod:`apf_mujoco.planning.geodesic_grid`) are shared with the search in A*'s
+order (:mod:`apf_mujoco.planning.focused_search`).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from apf_mujoco.planning.binary_heap import grown
+from apf_mujoco.planning.geodesic_grid import _cost_factor, _move_cost
+
+
+@njit(cache=True, inline="always")
+def _mark_targets(targets, done, mark, stamp):
+    """Mark the unsettled ``targets`` with ``stamp``; how many there are."""
+    left = 0
+    for t in targets:
+        if not done[t] and mark[t] != stamp:
+            mark[t] = stamp
+            left += 1
+    return left
+
+
+@njit(cache=True, inline="always")
+def _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left):
+    """Settle the unsettled cell ``c``: the count of cells ``settled`` and of
+    targets (marked ``stamp``) ``left`` after it, and what its moves start
+    from: its distance to the goal and its cost factor."""
+    done[c] = True
+    if mark[c] == stamp:
+        left -= 1
+    return settled + 1, left, dist[c], _cost_factor(clr[c], D0, cost)
+
+
+#: Slots of the bucket queue's ring: a move spans at most 5 buckets (see :func:`_search`).
+_SLOTS = 8
+
+
+@njit(cache=True)
+def _search(
+    clr, margin, D0, cost, dist, nxt, done, head, e_node, e_next, state, delta, via1, via2,
+    length, h, mark, stamp, targets, allowed, bound, in_corridor, piece, corridor,
+):  # fmt: skip
+    """Go on with Dijkstra's search from the goal until at most ``allowed`` of
+    the ``targets`` (padded cells) are unsettled, or every cell within ``bound``
+    of the goal is settled, or nothing is left. A settled cell's ``dist`` is its
+    geodesic distance to the goal and ``nxt`` the cell one move closer; a
+    search stopped and resumed settles the cells in the order one search would.
+
+    A cell is free where its clearance ``clr`` (padded, flat) is at least
+    ``margin``; a move costs its length times the mean :func:`_cost_factor` of its
+    two cells (>= 1); a diagonal or knight's move needs the cells it passes
+    through free as well. With ``in_corridor``, only cells whose ``piece`` is
+    in the ``corridor`` (:mod:`apf_mujoco.planning.corridor`) are entered.
+    The queue is a ring of buckets of width ``h``, the least move cost: a move
+    from a cell of bucket b lands in bucket b + 1 or later, so the cells of one
+    bucket cannot improve each other and settling bucket after bucket is exact.
+    A move costs at most ``0.5 h sqrt(5) * 4 < 5 h``: it spans at most 5 buckets.
+    ``state`` holds [current bucket, entries in use, live entries]. Returns the
+    entry lists (grown if needed) and how many cells it settled."""
+    cur, n_entries, live = state[0], state[1], state[2]
+    left = _mark_targets(targets, done, mark, stamp)
+    settled = 0
+    while live > 0 and left > allowed and cur * h <= bound:
+        slot = cur % _SLOTS
+        e = head[slot]
+        head[slot] = -1
+        while e >= 0 and left > allowed:
+            c = e_node[e]
+            e = e_next[e]
+            live -= 1
+            if done[c]:
+                continue
+            settled, left, d, fc = _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left)
+            for mv in range(delta.shape[0]):
+                cc = c + delta[mv]
+                if done[cc] or (in_corridor and not corridor[piece[cc]]):
+                    continue
+                nd = d + _move_cost(
+                    clr, margin, D0, cost, c, cc, via1[mv], via2[mv], length[mv], fc
+                )
+                if nd < dist[cc]:
+                    dist[cc] = nd
+                    nxt[cc] = c
+                    b = max(int(nd / h), cur + 1)
+                    e_node = grown(e_node, n_entries)
+                    e_next = grown(e_next, n_entries)
+                    s2 = b % _SLOTS
+                    e_node[n_entries] = cc
+                    e_next[n_entries] = head[s2]
+                    head[s2] = n_entries
+                    n_entries += 1
+                    live += 1
+        if e >= 0:  # stopped inside the bucket: keep the rest of it for later
+            head[slot] = e
+            break
+        cur += 1
+    state[0], state[1], state[2] = cur, n_entries, live
+    return e_node, e_next, settled

@@ -1,0 +1,103 @@
+"""The per-cell arrays of the geodesic searches, pooled per grid size.
+
+A search (:class:`~apf_mujoco.planning.geodesic_field.GeodesicField`) needs,
+per cell of its grid, a distance, a next cell, a settled flag and a mark: a
+million cells take some 25 MB, and filling fresh memory costs more than a
+search in a corridor. So the arrays are pooled per grid size and reused by the
+fields of the goals used last; a field whose set is taken by another gives it
+back cleared, and starts over when asked again.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+
+class _Owner(Protocol):
+    """What a pool needs of the field holding a set of arrays (a
+    :class:`~apf_mujoco.planning.geodesic_field.GeodesicField`)."""
+
+    def _touched(self) -> np.ndarray: ...
+
+    def _release(self) -> None: ...
+
+
+class _Scratch:
+    """The per-cell arrays of one search: distances, next cells, settled flags
+    and the marks of the cells asked about (compared with ``stamp``)."""
+
+    def __init__(self, n: int) -> None:
+        # filled, not np.zeros/np.empty: every page is touched now, not in a search
+        self.dist = np.full(n, np.inf)
+        self.nxt = np.full(n, -1, dtype=np.int64)  # written before it is read
+        self.done = np.full(n, False)
+        self.mark = np.full(n, 0, dtype=np.int64)
+        self.stamp = 0
+        self.owner: _Owner | None = None
+
+    def clear(self, touched: np.ndarray) -> None:
+        """Undo a search that set the distances of ``touched`` (and no others)."""
+        self.dist[touched] = np.inf
+        self.done[touched] = False
+
+
+#: Cells of search arrays a pool keeps per grid size (some 25 bytes each).
+_POOL_CELLS = 2_000_000
+
+
+class _ScratchPool:
+    """A grid's per-cell arrays, reused by the fields of its goals: a million
+    cells take some 25 MB, and filling fresh memory costs more than a search
+    in a corridor. The fields of the ``size`` goals used last keep theirs
+    (default: as many as :data:`_POOL_CELLS` cells hold, 2 to 16)."""
+
+    def __init__(self, n: int, size: int | None = None) -> None:
+        self.n = n
+        self.size = size if size is not None else max(2, min(16, _POOL_CELLS // max(n, 1)))
+        self.sets: list[_Scratch] = []
+
+    def reserve(self) -> None:
+        """Allocate two sets now (a map's preparation), not at the first searches."""
+        while len(self.sets) < min(self.size, 2):
+            self.sets.append(_Scratch(self.n))
+
+    def acquire(self, field: _Owner) -> _Scratch:
+        """A cleared set of arrays for ``field`` (taken from the field used longest ago)."""
+        free = [s for s in self.sets if s.owner is None]
+        if free:
+            s = free[0]
+            self.sets.remove(s)
+        elif len(self.sets) < self.size:
+            s = _Scratch(self.n)
+        else:
+            s = self.sets.pop(0)
+            if s.owner is not None:
+                s.clear(s.owner._touched())
+                s.owner._release()
+        s.owner = field
+        self.sets.append(s)
+        return s
+
+    def used(self, s: _Scratch) -> None:
+        """``s`` was used now (the last to be taken back)."""
+        self.sets.remove(s)
+        self.sets.append(s)
+
+
+#: Pools of search arrays by grid size (the most recently used last), at most
+#: :data:`_POOLS_KEPT` of them.
+_POOLS: dict[int, _ScratchPool] = {}
+_POOLS_KEPT = 2
+
+
+def _pool(n: int) -> _ScratchPool:
+    """The pool of per-cell search arrays for grids of ``n`` cells, shared by
+    every view of that grid size: the known map's cases, and the views a
+    replanner makes of its seen map step after step."""
+    pool = _POOLS.pop(n, None) or _ScratchPool(n)
+    _POOLS[n] = pool  # the most recently used last
+    while len(_POOLS) > _POOLS_KEPT:
+        _POOLS.pop(next(iter(_POOLS)))
+    return pool
