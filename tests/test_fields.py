@@ -35,7 +35,10 @@ def test_improved_attraction_eqs15_16_saturates_at_k_d(dist):
     assert -fx == pytest.approx(k * min(dist, d))
 
 
-def test_repulsion_eq10_khatib_and_zero_beyond_rho0():
+def test_repulsion_magnitude_eqs7_8_khatib_and_zero_beyond_rho0():
+    """The magnitude of Khatib's repulsion, eqs. (7)-(8):
+    ``eta (1/rho - 1/rho0) / rho^2`` inside ``rho0``, 0 from ``rho0`` on
+    (finite at ``rho = 0``, and decreasing in ``rho``)."""
     eta, rho0 = 2.0, 0.5
     assert repulsive_magnitude(0.25, eta, rho0) == pytest.approx(2.0 * (4 - 2) / 0.0625)
     assert repulsive_magnitude(0.5, eta, rho0) == 0.0

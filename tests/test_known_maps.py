@@ -78,17 +78,21 @@ def _maze():
 
 
 def test_paper_rules_fail_or_detour_in_a_maze():
-    """The paper's wall-following follows the wall ring -- in a maze, the walls
-    touching the border are one ring -- on Fig. 7's side, which measures the way
-    round that ring, not the way to the goal: it laps (``wall_lap``), runs out
-    of steps, or detours. The default rules solve the same cases near the optimum."""
+    """The paper's wall-following follows the blocking wall on Fig. 7's side --
+    the side nearer the robot, measured round one obstacle, not the way to the
+    goal: it laps (``wall_lap``), runs out of steps, or detours. The default
+    rules solve the same cases near the optimum."""
     scn = _maze()
     ours = _ratios(scn)
     paper = _ratios(_with(scn, rules="paper"))
     assert all(ok for ok, _, _ in ours)
     assert max(r for _, r, _ in ours) < 1.15
-    worse = [p for (_, o, _), (_, p, _) in zip(ours, paper, strict=True) if p > 1.4 * o]
-    assert len(worse) == 3, (ours, paper)
+    pairs = list(zip(ours, paper, strict=True))
+    assert all(p > 1.2 * o for (_, o, _), (_, p, _) in pairs), (ours, paper)
+    worse = [p for (_, o, _), (_, p, _) in pairs if p > 1.4 * o]
+    # 3 before issue 29 (the exit-arc side: 1.92, 2.16, 1.61 x the optimum); the
+    # paper's nearer side detours 1.98, 1.36, 1.61 x (c2 less: 1.27 x ours)
+    assert len(worse) >= 2, (ours, paper)
 
 
 def test_cli_rules_paper_is_the_papers_method(tmp_path, capsys):

@@ -114,7 +114,10 @@ def test_repulsion_vanishing_is_what_removes_the_goal_obstacles_force():
 
 @pytest.mark.parametrize(
     ("case", "follows_off"),
-    [("circle-head-on", 1), ("vertex", 1), ("narrow-passage", 4)],
+    # narrow-passage: 4 wall-follows (9.73 m) before issue 29; the paper's side
+    # (the nearer one, Section 3.3) takes the long way round the gap's right wall
+    # at the second stop: 3 wall-follows, 18.01 m
+    [("circle-head-on", 1), ("vertex", 1), ("narrow-passage", 3)],
 )
 def test_tangential_repulsion_slides_round_circles_and_vertices(case, follows_off):
     """Figs. 5-6: at a circle (head-on), at a square's vertex pointing at the
@@ -126,7 +129,7 @@ def test_tangential_repulsion_slides_round_circles_and_vertices(case, follows_of
     off = _plan(world, start, goal, without=["tangential_repulsion"])
     assert on.success and on.wall_follows == 0
     assert off.wall_follows == follows_off
-    if case == "narrow-passage":  # straight through the gap: 5.00 m; without: 9.73 m
+    if case == "narrow-passage":  # straight through the gap: 5.00 m; without: 18.01 m
         assert polyline_length(on.path) < 5.01
         assert polyline_length(off.path) > 1.5 * polyline_length(on.path)
 
@@ -313,7 +316,9 @@ PAPER_LIKE = {
     "c7": (0, 1.635, 1.171),
     "c8": (1, 1.160, 1.086),
     "c9": (1, 1.101, 1.018),
-    "c10": (1, 1.293, 1.104),
+    # c10 was (1, 1.293, 1.104) before issue 29: at the diamond the paper's nearer
+    # side (2.72 m against 3.23 m) is round its bottom, the long way to the goal
+    "c10": (1, 1.460, 1.270),
 }
 
 

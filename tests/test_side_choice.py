@@ -13,7 +13,7 @@ import pytest
 from shapely.geometry import LineString, Point
 from shapely.geometry import box as rectangle
 
-from apf_mujoco.planning.scenario import Box
+from apf_mujoco.planning.scenario import Box, Tuning
 from apf_mujoco.planning.wall_following import choose_side, follow_wall_known, shorter_side
 from apf_mujoco.planning.world import WorldView
 
@@ -114,3 +114,41 @@ def test_shorter_side_symmetric_tie_goes_to_plus_one():
     world = _world(2.0, 8.0)
     assert shorter_side(world, ROBOT, TARGET, offset=0.2, step=0.1) == 1
     assert len(_walk(world, 1).points) == len(_walk(world, -1).points)
+
+
+# ------------------------------------- the exit point is not the wall point nearest the goal
+
+SLANT_GOAL = (12.0, 1.0)  # down-right: the line to it leaves the wall high on its east face
+
+
+def test_choose_side_heads_for_where_the_line_leaves_not_for_the_point_nearest_the_goal():
+    """The line (9.8, 5.5)->(12, 1) leaves the wall at (10.2, ~4.68): 8.2 m round
+    the top, 8.6 m round the bottom. The wall point nearest the goal, (10.2, 1),
+    is at the bottom: heading for it would turn the robot the other way."""
+    q = (9.8, 5.5)
+    exit_point = (10.2, 5.5 - 4.5 * 0.4 / 2.2)
+    for reverse in (False, True):
+        ring = _ring(1.0, 9.0, reverse)
+        d = choose_side(ring, q, SLANT_GOAL)
+        assert _first_dy(ring, q, d) > 0  # up, round the top
+        chosen, other = _steps_to(ring, q, exit_point, d), _steps_to(ring, q, exit_point, -d)
+        assert chosen * 0.01 == pytest.approx(3.5 + 0.4 + (9.0 - exit_point[1]), abs=0.02)
+        assert other * 0.01 == pytest.approx(4.5 + 0.4 + (exit_point[1] - 1.0), abs=0.02)
+        nearest = (10.2, 1.0)
+        assert _steps_to(ring, q, nearest, -d) < _steps_to(ring, q, nearest, d)
+
+
+def test_shorter_side_heads_for_where_the_line_leaves_not_for_the_point_nearest_the_goal():
+    """The same in a world (rules "ours"): the wall (9.8, 1)-(10.2, 9) at clearance
+    0.2 is a ring spanning x 9.4-10.6, y 0.6-9.4; the robot on it at (9.4, 7.5). The
+    line to (12, 1) leaves the ring at (10.6, 4.5): 7.7 m round the top, 11.7 m
+    round the bottom. The ring point nearest the goal, (10.6, 1), is 8.2 m round
+    the bottom and 11.2 m round the top."""
+    world = _world(1.0, 9.0)
+    robot = (9.4, 7.5)
+    d = shorter_side(world, robot, SLANT_GOAL, offset=0.2, step=0.1, tuning=Tuning())
+    assert d in (1, -1)
+    kw = dict(step=0.1, offset=0.2, leave_below=0.0, tuning=Tuning())
+    walk = follow_wall_known(world, robot, SLANT_GOAL, direction=d, **kw)
+    assert walk.points[5, 1] > robot[1] + 0.3  # up, round the top
+    assert follow_wall_known(world, robot, SLANT_GOAL, **kw).direction == d

@@ -87,3 +87,21 @@ def test_without_the_tendency_the_side_is_drawn_at_random():
     rp = _replanner(Tuning(rules="paper", without=frozenset({"moving_tendency"})))
     _approach_obliquely(rp, +1)
     assert rp.rules_used == ["d"]
+
+
+def test_the_replanner_judges_the_tendency_from_its_last_five_steps():
+    """The replanner's tendency is that of the robot's latest five moves of one
+    ``params.step`` each (Section 3.3, rule (c), Fig. 12(b)): not of more moves,
+    nor of moves of another length. The robot reports every half step."""
+    rp = _replanner(Tuning())
+    step = rp.params.step
+    assert step == pytest.approx(0.1)  # Table 1
+    half = 0.5 * step
+    east = [np.array([2.0 + half * i, 5.0]) for i in range(61)]  # 30 moves east ...
+    north = [east[-1] + np.array([0.0, half * i]) for i in range(1, 11)]  # ... then 5 north
+    track = east + north
+    for i, q in enumerate(track):
+        rp.update(0.1 * i, q, GOAL)
+    # only north: with 50 moves it would be (3.0, 0.5); with moves of 1 m, (3.0, 0.0)
+    assert rp.moves.vector() == pytest.approx((0.0, 5 * step), abs=1e-9)
+    assert len(rp.moves) == TENDENCY_STEPS == 5

@@ -1,12 +1,14 @@
 """The way to the goal on a known map: the geodesic escape (rules ``"ours"``).
 
 The paper escapes a local minimum by following the blocking wall on its
-*shorter side* -- the side with the shorter way round to where the line
-robot->goal leaves that obstacle (Section 3.3, Fig. 7) -- and leaves it "until
+*shorter side* -- the side nearer the robot (Section 3.3, Fig. 7; our own
+variant measures the way round to where the line robot->goal leaves that
+obstacle, :mod:`~apf_mujoco.planning.wall_following`) -- and leaves it "until
 it escapes from the local minima". On the maps users bring (mazes, rooms,
-dense grids) that side is measured on the wrong thing: the shorter way round
-one obstacle is often the longer way to the goal, and the walls that touch the
-border form one ring whose far end is the far side of the map.
+dense grids) that side is measured on the wrong thing: the nearer side of one
+obstacle, or the shorter way round it, is often the longer way to the goal,
+and the walls that touch the border form one ring whose far end is the far
+side of the map.
 
 With a known map we measure the side on the map itself. The *geodesic* -- the
 shortest way from the stop to the goal that keeps the wall clearance -- runs

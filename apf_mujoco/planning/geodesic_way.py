@@ -6,9 +6,11 @@ once per world view, on the grid's shared clearances and search arrays) and
 decides how its searches run: kept to a corridor on big known maps
 (:func:`uses_corridor`), in A*'s order on big seen maps
 (:func:`uses_focused_search`). :func:`geodesic_way` follows the field from a
-point to the goal and pulls the grid way taut on the exact geometry (the
-regression search of Section 3.4, with ``tuning.rs_tolerance_fraction``), so
-its points are checked against the true obstacles, never against the grid.
+point to the goal and pulls the grid way taut on the exact geometry, so its
+points are checked against the true obstacles, never against the grid. The
+pull is ours, not the paper's RS: greedy chords as in Section 3.4, but a chord
+may keep ``1 - tuning.rs_tolerance_fraction`` of the clearance the stretch it
+replaces had (capped at ``D0``) where the paper's step 9 demands ``D0``.
 """
 
 from __future__ import annotations
@@ -143,5 +145,5 @@ def way_on(
     j, i = np.divmod(cells, field.shape[1])
     clr = np.concatenate([[world.clearance(qa)], field.clearance[j, i], [world.clearance(g)]])
     keep = 1.0 - tuning.rs_tolerance_fraction
-    # greedy shortcuts of the grid way (RS, Section 3.4)
+    # greedy shortcuts of the grid way, with a tolerance (ours; RS, Section 3.4, keeps D0)
     return pts[tolerant_regression_indices(pts, clr, params.D0, keep, world.kernel)]

@@ -30,12 +30,14 @@ def regression_search_indices(path, D0, w):
 
 @njit(cache=True)
 def tolerant_regression_indices(path, clr, D0, keep_fraction, w):
-    """RS anchors (indices into ``path``) where a chord may replace a stretch of
-    the path when it keeps ``keep_fraction`` of the clearance the stretch had
+    """Greedy anchors (indices into ``path``) where a chord may replace a stretch
+    of the path when it keeps ``keep_fraction`` of the clearance the stretch had
     (at most ``D0``; ``clr`` per point). With every ``clr`` infinite and
-    ``keep_fraction`` 1 that is the paper's test, clearance >= ``D0``
-    (:func:`regression_search_indices`); the geodesic way of the rules "ours"
-    is pulled taut with ``tuning.rs_tolerance_fraction``."""
+    ``keep_fraction`` 1 that is the paper's RS test, clearance >= ``D0``
+    (:func:`regression_search_indices`). Any other fraction is ours, not the
+    paper's RS: the geodesic way of the rules "ours" is pulled taut with
+    ``1 - tuning.rs_tolerance_fraction``, accepting chords under ``D0`` in gaps
+    narrower than the robot plus ``2 D0``."""
     n = path.shape[0]
     idx = np.empty(max(n, 1), dtype=np.int64)
     idx[0] = 0

@@ -1,9 +1,33 @@
 """Wall-following escape from local minima (paper Section 3.3, Figs. 7-8).
 
 In a **known** world the robot, once stuck, follows the boundary of the
-blocking obstacle on its *shorter side*: the side with the shorter way round to
-where the straight line robot->goal leaves that obstacle. It follows the wall
-at a constant clearance (``offset``, by default ``D0``) and leaves as soon as
+blocking obstacle on its *shorter side* (Fig. 7). What "shorter" measures
+depends on the rule set (:attr:`Tuning.rules <apf_mujoco.planning.scenario.Tuning.rules>`,
+:func:`choose_side`):
+
+* ``"paper"`` -- the paper's definition (Section 3.3: "the robot compares the
+  distance from the robot location to the two sides of obstacles. If b < a ...";
+  Fig. 12(a): "the distance from the robot to the right side as shorter than the
+  left side"). The two sides of the wall as seen along robot->goal are its
+  extreme points across that line, farthest to the left and to the right
+  (:func:`obstacle_sides`; the world's border is no obstacle, and a side that
+  reaches it is no way round); ``a`` and ``b`` are the straight-line distances
+  from the robot to them, and the robot follows the wall towards the nearer
+  one (:func:`nearer_side_direction`).
+* ``"ours"`` (the default) -- our own measure, not the paper's: the side with
+  the shorter way *along the wall* round to where the straight line
+  robot->goal leaves it (:func:`exit_arc_direction`). With these rules the
+  one-shot planners escape on a known map along the geodesic
+  (:mod:`apf_mujoco.planning.geodesic`) and follow a wall only where its grid
+  does not connect the stop to the goal (or with ``geodesic_escape`` switched
+  off); the replanner in known worlds follows walls on this side.
+
+The two agree on a wall the line robot->goal crosses square to it (Fig. 7(a)),
+and differ where the nearer side is not the one with the shorter way round to
+the exit point: a wall whose near end carries an arm reaching back over the
+robot, a diamond passed diagonally (``docs/method_notes.md`` §3.1 has the
+measured difference). Either way the robot follows the wall at a constant
+clearance (``offset``, by default ``D0``) and leaves as soon as
 leaving is *safe* (the straight line towards the goal is free for
 ``tuning.leave_lookahead``) and *makes progress* (the robot is closer to the
 goal than at every earlier stuck point: ``leave_below``, kept by
@@ -30,7 +54,7 @@ from shapely.geometry import LineString, MultiPolygon, Point
 
 from apf_mujoco.planning.geometry import BOUNDARY_TOL, nearest_feature, segment_clearance
 from apf_mujoco.planning.perception import Scan, visible_sides
-from apf_mujoco.planning.scenario import Tuning
+from apf_mujoco.planning.scenario import RULE_SETS, Tuning
 from apf_mujoco.planning.world import WorldView, merge_for
 
 
@@ -63,8 +87,9 @@ def _points_along(ring: LineString, s: np.ndarray) -> np.ndarray:
 
 
 def _exit_arc_position(ring: LineString, q: Sequence[float], goal: Sequence[float]) -> float:
-    """Arc position where the line robot->goal leaves this wall (Fig. 7), or the
-    wall point nearest the goal when the line does not cross it."""
+    """Arc position where the line robot->goal leaves this wall, or the wall
+    point nearest the goal when the line does not cross it (the rules ``"ours"``,
+    :func:`exit_arc_direction`)."""
     inter = ring.intersection(LineString([q, goal]))
     pts = [] if inter.is_empty else list(shapely.get_coordinates(inter))
     if not pts:
@@ -74,20 +99,249 @@ def _exit_arc_position(ring: LineString, q: Sequence[float], goal: Sequence[floa
     return float(ring.project(Point(far)))
 
 
-def choose_side(
-    ring: LineString, q: Sequence[float], goal: Sequence[float], shorter: bool = True
-) -> int:
-    """+1 or -1: the direction along ``ring`` with the shorter way to the exit
-    point (Fig. 7; ``shorter=False``: the longer way, for ablation).
+def exit_arc_direction(ring: LineString, q: Sequence[float], goal: Sequence[float]) -> int:
+    """+1 or -1: the direction along ``ring`` with the shorter way round the wall
+    to the exit point, where the line robot->goal leaves it (the wall point
+    nearest the goal when the line does not cross it).
 
-    Ties (a symmetric obstacle dead ahead) go to +1 so the choice is deterministic.
+    This is **ours** (the rules ``"ours"``), not the paper's definition of the
+    shorter side (that is :func:`nearer_side_direction`): it measures the way
+    along the wall, where the paper compares the robot's distances to the
+    obstacle's two sides. Ties (a symmetric obstacle dead ahead) go to +1 so the
+    choice is deterministic.
     """
     L = ring.length
     s0 = float(ring.project(Point(q)))
     s_exit = _exit_arc_position(ring, q, goal)
     forward = (s_exit - s0) % L
     backward = L - forward
-    side = 1 if forward <= backward + 1e-9 else -1
+    return 1 if forward <= backward + 1e-9 else -1
+
+
+#: Metres: offsets across the line robot->goal, and distances, closer than this tie.
+SIDE_TOL = 1e-9
+
+#: Metres: a ring vertex this close to a line of the world's border lies on it.
+BORDER_TOL = 1e-7
+
+
+@dataclass(frozen=True)
+class ObstacleSides:
+    """The two sides of the obstacle a wall ring bounds, as seen from the robot
+    along robot->goal (:func:`obstacle_sides`): its extreme points across that line.
+
+    ``left`` / ``right``: the points farthest to the left / right of the
+    directed line robot->goal (largest / smallest signed perpendicular offset,
+    left positive); ``s_left`` / ``s_right``: their arc positions on the ring.
+    ``left_closed`` / ``right_closed``: that side reaches the world's border, so
+    there is no way round the obstacle on it. ``span``: ``None`` when the
+    obstacle is the whole ring (a hole of the free space), else the arc
+    ``(start, length)`` of the ring that bounds it, in the ring's direction
+    (the rest of the ring runs along the world's border).
+    """
+
+    left: np.ndarray
+    right: np.ndarray
+    s_left: float
+    s_right: float
+    left_closed: bool = False
+    right_closed: bool = False
+    span: tuple[float, float] | None = None
+
+
+def border_box(world: WorldView, offset: float) -> tuple[float, float, float, float] | None:
+    """Where the world's border runs in the free space shrunk by ``offset``
+    (:meth:`WorldView.free_space`): ``(xmin, ymin, xmax, ymax)``, or ``None``
+    for a world without a border."""
+    if not world.border:
+        return None
+    g = world.robot_radius + round(float(offset), 9)
+    W, H = world.size
+    return (g, g, W - g, H - g)
+
+
+def _border_segments(xy: np.ndarray, border) -> np.ndarray:
+    """Per segment of the polyline ``xy``: whether it runs along a line of ``border``."""
+    x0, y0, x1, y1 = border
+    code = (
+        (np.abs(xy[:, 0] - x0) <= BORDER_TOL) * 1
+        | (np.abs(xy[:, 1] - y0) <= BORDER_TOL) * 2
+        | (np.abs(xy[:, 0] - x1) <= BORDER_TOL) * 4
+        | (np.abs(xy[:, 1] - y1) <= BORDER_TOL) * 8
+    )
+    return (code[:-1] & code[1:]) != 0
+
+
+def _obstacle_segments(ring: LineString, xy: np.ndarray, cum: np.ndarray, q, border):
+    """The segments of ``ring`` (indices, in its order) that bound the obstacle
+    at ``q``, and their arc ``(start, length)`` -- ``None`` for the whole ring:
+    the stretch off the world's border that ``q`` is at (:func:`obstacle_sides`)."""
+    n_seg = len(xy) - 1
+    every = np.arange(n_seg)
+    if border is None:
+        return every, None
+    on_border = _border_segments(xy, border)
+    s0 = float(ring.project(Point(q)))
+    k0 = int(np.clip(np.searchsorted(cum, s0, side="right") - 1, 0, n_seg - 1))
+    if not on_border.any() or on_border[k0]:
+        return every, None
+    ahead = int(np.flatnonzero(np.roll(on_border, -k0))[0])  # the next border segment on
+    behind = int(np.flatnonzero(np.roll(on_border[::-1], k0 + 1))[0])  # and back
+    ks = (k0 - behind + 1 + np.arange(behind - 1 + ahead)) % n_seg
+    return ks, (float(cum[ks[0]]), float(np.sum(cum[ks + 1] - cum[ks])))
+
+
+def obstacle_sides(
+    ring: LineString,
+    q: Sequence[float],
+    goal: Sequence[float],
+    border: tuple[float, float, float, float] | None = None,
+) -> ObstacleSides | None:
+    """The two sides of the obstacle ``ring`` bounds, as seen from ``q`` looking
+    at ``goal`` (Fig. 7), or ``None`` when there are none: ``goal`` at ``q`` (no
+    direction), or every point of the obstacle on the line (no width).
+
+    A side is an extreme of the obstacle across the line robot->goal: its points
+    of the largest signed offset (left of the line) and of the smallest (right).
+    When the line crosses the obstacle these are its farthest points to the left
+    and to the right of the line; an obstacle wholly on one side of the line
+    still has two sides, its point nearest the line and its point farthest from
+    it. An extreme may be a whole face parallel to the line (vertices within
+    :data:`SIDE_TOL` of the extreme offset, and the segments between them): the
+    side is then its point nearest the robot.
+
+    The world's border (``border``, :func:`border_box`) is no obstacle. A ring
+    that runs partly along it (obstacles touching the border merge with it into
+    the free space's outer ring) bounds, near the robot, the stretch of it off
+    the border that the robot is at: the sides are taken on that stretch, and a
+    side at one of its ends, where the stretch meets the border, is *closed*.
+    A robot at the border itself sees the whole ring.
+    """
+    xy = np.asarray(ring.coords, dtype=float)
+    qv = np.asarray(q, dtype=float)
+    d = np.asarray(goal, dtype=float) - qv
+    n = float(np.hypot(d[0], d[1]))
+    if n <= SIDE_TOL or len(xy) < 2:
+        return None
+    u = d / n
+    seg = np.diff(xy, axis=0)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    L = float(cum[-1])
+    if L <= SIDE_TOL:
+        return None
+    ks, span = _obstacle_segments(ring, xy, cum, q, border)
+    # the stretch as a polyline: the start of each segment, then the end of the last
+    pts = np.vstack([xy[ks], xy[ks[-1] + 1][None]])
+    arc = np.concatenate([cum[ks], [cum[ks[-1]] + seg_len[ks[-1]]]]) % L
+    if span is None:
+        pts, arc = pts[:-1], arc[:-1]  # a whole ring: its last point is its first
+        ends = np.zeros(len(pts), dtype=bool)
+    else:
+        ends = np.zeros(len(pts), dtype=bool)
+        ends[[0, -1]] = True
+    offset = u[0] * (pts[:, 1] - qv[1]) - u[1] * (pts[:, 0] - qv[0])  # > 0: left of the line
+    if float(offset.max() - offset.min()) <= SIDE_TOL:
+        return None
+    n_pts = len(pts)
+    # segments between consecutive points (a whole ring closes back to its first)
+    nxt = (np.arange(n_pts) + 1) % n_pts if span is None else np.arange(1, n_pts)
+    cur = np.arange(len(nxt))
+    sv = pts[nxt] - pts[cur]
+    sl = np.hypot(sv[:, 0], sv[:, 1])
+
+    def extreme(tied: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        """The point of the tied points and segments nearest ``q``, its arc
+        position, and whether the tied set reaches an end of the stretch."""
+        iv = np.flatnonzero(tied)
+        cand, where = [pts[iv]], [arc[iv]]
+        kk = np.flatnonzero(tied[cur] & tied[nxt] & (sl > 0.0))
+        if len(kk):
+            t = np.clip(np.einsum("ij,ij->i", qv - pts[cur[kk]], sv[kk]) / sl[kk] ** 2, 0.0, 1.0)
+            cand.append(pts[cur[kk]] + t[:, None] * sv[kk])
+            where.append((arc[cur[kk]] + t * sl[kk]) % L)
+        p, w = np.vstack(cand), np.concatenate(where)
+        i = int(np.argmin(np.hypot(p[:, 0] - qv[0], p[:, 1] - qv[1])))
+        return p[i], float(w[i]), bool(ends[iv].any())
+
+    left, s_left, left_closed = extreme(offset >= offset.max() - SIDE_TOL)
+    right, s_right, right_closed = extreme(offset <= offset.min() + SIDE_TOL)
+    return ObstacleSides(left, right, s_left, s_right, left_closed, right_closed, span)
+
+
+def nearer_side_direction(
+    ring: LineString,
+    q: Sequence[float],
+    goal: Sequence[float],
+    border: tuple[float, float, float, float] | None = None,
+) -> int:
+    """+1 or -1: the paper's shorter side (Section 3.3, Fig. 7; the rules ``"paper"``).
+
+    "The robot compares the distance from the robot location to the two sides
+    of obstacles. If b < a, then the robot moves along A-B-C-D": ``a`` and ``b``
+    are the straight-line distances from ``q`` to the two sides of
+    :func:`obstacle_sides`, and the robot follows the wall towards the nearer
+    side -- the direction along ``ring`` that reaches that side before the other
+    one (along the obstacle's stretch of a ring that runs partly along the
+    border). A side closed by the border is no way round: the robot goes to the
+    other side (both closed: the nearer, as when both are open).
+
+    Deterministic in every case: equal distances (within :data:`SIDE_TOL`), a
+    goal at ``q`` and an obstacle of no width go to +1; a robot whose own place
+    on the ring is the nearer side passes it, the way that leaves the other side
+    last.
+    """
+    sides = obstacle_sides(ring, q, goal, border)
+    if sides is None:
+        return 1
+    qv = np.asarray(q, dtype=float)
+    a = float(np.hypot(*(sides.left - qv)))
+    b = float(np.hypot(*(sides.right - qv)))
+    if sides.left_closed != sides.right_closed:
+        go_left = sides.right_closed
+    elif abs(a - b) <= SIDE_TOL:
+        return 1
+    else:
+        go_left = a < b
+    s_near, s_far = (sides.s_left, sides.s_right) if go_left else (sides.s_right, sides.s_left)
+    L = ring.length
+    s0 = float(ring.project(Point(q)))
+    near, far = (s_near - s0) % L, (s_far - s0) % L  # the way to each in direction +1
+    if min(near, L - near) <= SIDE_TOL:
+        # the robot is at the nearer side: pass it, the way away from the other side
+        if sides.span is None:
+            return 1 if far >= L - far else -1
+        return 1 if (s_far - sides.span[0]) % L < (s0 - sides.span[0]) % L else -1
+    if sides.span is None:
+        return 1 if near <= far else -1
+    start = sides.span[0]
+    return 1 if (s_near - start) % L >= (s0 - start) % L else -1
+
+
+def choose_side(
+    ring: LineString,
+    q: Sequence[float],
+    goal: Sequence[float],
+    shorter: bool = True,
+    rules: str = "ours",
+    border: tuple[float, float, float, float] | None = None,
+) -> int:
+    """+1 or -1: the direction along ``ring`` to the wall's shorter side (Fig. 7),
+    as the rule set ``rules`` measures it (``shorter=False``: the longer side,
+    for ablation, the mechanism ``shorter_side``).
+
+    ``"paper"``: towards the side nearer the robot (:func:`nearer_side_direction`,
+    the paper's definition; ``border``: where the world's border runs at the
+    ring's clearance, :func:`border_box`); ``"ours"``: the shorter way along the
+    wall to where the line robot->goal leaves it (:func:`exit_arc_direction`,
+    ours; it ignores ``border``).
+    """
+    if rules == "paper":
+        side = nearer_side_direction(ring, q, goal, border)
+    elif rules == "ours":
+        side = exit_arc_direction(ring, q, goal)
+    else:
+        raise ValueError(f"rules must be one of {', '.join(RULE_SETS)}, got {rules!r}")
     return side if shorter else -side
 
 
@@ -121,14 +375,16 @@ def shorter_side(
     tuning: Tuning | None = None,
 ) -> int:
     """Fig. 7's side of the blocking wall at clearance ``offset`` -- the wall
-    :func:`follow_wall_known` would follow from ``q`` -- as a direction for it
-    (the longer side with ``shorter_side`` switched off in ``tuning.without``)."""
-    merge = merge_for((tuning or Tuning()).rules)
-    rings = _rings(world.free_space(offset, merge=merge))
+    :func:`follow_wall_known` would follow from ``q`` -- as a direction for it,
+    measured as ``tuning.rules`` measures it (:func:`choose_side`; the longer
+    side with ``shorter_side`` switched off in ``tuning.without``)."""
+    tuning = tuning or Tuning()
+    rings = _rings(world.free_space(offset, merge=merge_for(tuning.rules)))
     if not rings:
         return 1
     ring = blocking_ring(rings, q, goal, reach=_ring_reach(offset, step))
-    return choose_side(ring, q, goal, (tuning or Tuning()).enabled("shorter_side"))
+    border = border_box(world, offset)
+    return choose_side(ring, q, goal, tuning.enabled("shorter_side"), tuning.rules, border)
 
 
 def _ring_reach(offset: float, step: float) -> float:
@@ -194,7 +450,8 @@ def _follow_ring(world, q, goal, step, offset, leave_below, tuning, direction, a
         return WallFollowResult(np.zeros((0, 2)), False, 0, "no_free_space")
     ring = blocking_ring(rings, q, goal, reach=_ring_reach(offset, step))
     if direction == 0:
-        direction = choose_side(ring, q, goal, tuning.enabled("shorter_side"))
+        on = tuning.enabled("shorter_side")
+        direction = choose_side(ring, q, goal, on, tuning.rules, border_box(world, offset))
     walk, whole = _ring_walk(world, ring, q, step, direction)
     if len(walk) < 2:
         return WallFollowResult(np.zeros((0, 2)), False, direction, "blocked")
@@ -454,13 +711,20 @@ def choose_side_sensed(
 
 
 __all__ = [
+    "BORDER_TOL",
+    "SIDE_TOL",
     "ContourEnd",
+    "ObstacleSides",
     "SideChoice",
     "WallFollowResult",
+    "border_box",
     "choose_side",
     "choose_side_sensed",
+    "exit_arc_direction",
     "follow_contour",
     "follow_wall_known",
     "follow_wall_sensed",
+    "nearer_side_direction",
+    "obstacle_sides",
     "shorter_side",
 ]
