@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from apf_mujoco.planning.geometry import FACE
@@ -163,26 +162,36 @@ def net_force(
     place). ``field`` is the mask of :func:`apf_mujoco.planning.mechanisms.field_mask`:
     0 gives the traditional APF (eqs. (4), (8), (12)); ``IMPROVED_FIELD`` the
     improved one (eqs. (16), (20) and Figs. 5-6); other masks leave remedies out.
+
+    The plain loop over every obstacle, kept apart from :func:`net_force_rows`
+    (which the APF step uses) as its reference: the tests check the indexed
+    sum against this one to the bit.
     """
-    n = features.shape[0]
-    return net_force_rows(
-        qx,
-        qy,
-        gx,
-        gy,
-        np.arange(n),
-        features,
-        n,
-        goal_clearances,
-        sides,
-        k,
-        d,
-        eta,
-        rho0,
-        d_ob,
-        d_gr,
-        field,
-    )
+    fx, fy = _attraction(qx, qy, gx, gy, k, d, field)
+    ax = fx
+    ay = fy
+    rho_g = math.sqrt((qx - gx) ** 2 + (qy - gy) ** 2)
+    for i in range(features.shape[0]):
+        acts, rx, ry, sides[i] = _repulsion(
+            features[i, 0],
+            features[i, 1],
+            features[i, 2],
+            features[i, 3],
+            goal_clearances[i],
+            sides[i],
+            ax,
+            ay,
+            rho_g,
+            eta,
+            rho0,
+            d_ob,
+            d_gr,
+            field,
+        )
+        if acts:
+            fx += rx
+            fy += ry
+    return fx, fy
 
 
 @njit(cache=True)
