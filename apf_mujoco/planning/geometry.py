@@ -20,8 +20,9 @@ The queries are compiled (numba) and take the world view packed flat, a
 ``clearance``            clearance of a point, a segment, a path (Section 3.4)
 =======================  ======================================================
 
-(all in :mod:`apf_mujoco.planning`). The index is switched where it is read:
-``apf_mujoco.planning.packed_world.USE_INDEX``.
+(all in :mod:`apf_mujoco.planning`). The index is switched where it is read,
+``apf_mujoco.planning.packed_world.USE_INDEX``, and only there: this module does
+not re-export the switch, since setting a copy of it here would do nothing.
 """
 
 from __future__ import annotations
@@ -37,7 +38,6 @@ from apf_mujoco.planning.clearance import (
 from apf_mujoco.planning.feature_rows import near_features, nearest_feature, obstacle_features
 from apf_mujoco.planning.packed_world import (
     INDEX_MIN_ITEMS,
-    USE_INDEX,
     KernelWorld,
     candidates_visited,
     kernel_world,
@@ -63,7 +63,6 @@ __all__ = [
     "INDEX_REACH",
     "ROUND",
     "SENSED_FACE_SPAN",
-    "USE_INDEX",
     "VERTEX",
     "Grid",
     "KernelWorld",
