@@ -30,7 +30,12 @@ checks that both give the same paths, to the bit:
    our plan time and length / optimal beside grid A* (pyastar2d, with
    line-of-sight smoothing) and OMPL RRTConnect, the replanning update time
    and the peak memory, and the log-log slope of the plan time against the
-   side (``--plot``: that plot).
+   side (``--plot``: that plot);
+6. **sensed** (not run by default: minutes): MuJoCo episodes of the world
+   families as unknown (or ``--sensed-knowledge partial``) worlds
+   (:mod:`apf_mujoco.bench.sensed_speed`) -- the real-time factor and the
+   replanning time per control step, beside the same runs with the seen map's
+   search started over at every new way (``seen_map_update`` off).
 
 Plans are warm: the kernels are compiled first
 (:func:`apf_mujoco.planning.planners.warm_up`) and each world's view, with its
@@ -42,8 +47,10 @@ Usage: ``python scripts/benchmark_scaling.py [--quick] [--cases N]
 [--separation 10 20] [--no-brute] [--sections scaling random freespace replan maps]
 [--rules paper] [--json OUT.json] [--map-families maze rooms grid forest paper_like]
 [--map-sizes 20 50 100 200] [--map-seeds 1] [--map-cases 3] [--no-peers]
-[--optimum-time-limit 60] [--plot OUT.png]`` (``--quick``: a few cases, no plain
-loops beyond 1000 obstacles, about a minute; ``maps`` runs only when named).
+[--optimum-time-limit 60] [--plot OUT.png] [--sensed-sizes 100 200]
+[--sensed-time-limit 120] [--sensed-knowledge unknown]`` (``--quick``: a few
+cases, no plain loops beyond 1000 obstacles, about a minute; ``maps`` and
+``sensed`` run only when named).
 """
 
 from __future__ import annotations
@@ -63,6 +70,7 @@ from apf_mujoco.bench.families import FAMILIES
 from apf_mujoco.bench.map_speed import map_speed_markdown, run_map_speed
 from apf_mujoco.bench.random_worlds import GenerationError, random_scenario
 from apf_mujoco.bench.scenario_writer import shape_to_dict
+from apf_mujoco.bench.sensed_speed import run_sensed_speed, sensed_speed_markdown
 from apf_mujoco.output import write_json
 from apf_mujoco.planning import packed_world
 from apf_mujoco.planning.perception import simulate_scan
@@ -406,6 +414,24 @@ def section_maps(args) -> dict[str, Any]:
     return report
 
 
+def section_sensed(args) -> dict[str, Any]:
+    print(
+        f"\n6. sensed worlds in MuJoCo ({args.sensed_knowledge}): "
+        f"{', '.join(args.map_families)} at {', '.join(f'{s:g}' for s in args.sensed_sizes)} m "
+        f"(progress on stderr)"
+    )
+    sys.stdout.flush()
+    report = run_sensed_speed(
+        args.map_families,
+        args.sensed_sizes,
+        knowledge=args.sensed_knowledge,
+        time_limit=args.sensed_time_limit,
+    )
+    print(sensed_speed_markdown(report))
+    sys.stdout.flush()
+    return report
+
+
 def plot_maps(report: dict[str, Any], out: str) -> None:
     """Log-log plot of the median plan time against the side, per family:
     ours solid, grid A* (query + smoothing) dashed in the same colour."""
@@ -492,8 +518,27 @@ def _add_section_options(ap: argparse.ArgumentParser) -> None:
         "--sections",
         nargs="+",
         default=["scaling", "random", "freespace", "replan"],
-        choices=["scaling", "random", "freespace", "replan", "maps"],
-        help="sections to run (default: all but maps, which is slow)",
+        choices=["scaling", "random", "freespace", "replan", "maps", "sensed"],
+        help="sections to run (default: all but maps and sensed, which are slow)",
+    )
+    ap.add_argument(
+        "--sensed-sizes",
+        type=float,
+        nargs="+",
+        default=[100.0, 200.0],
+        help="sensed: world sides, m (default 100 200)",
+    )
+    ap.add_argument(
+        "--sensed-time-limit",
+        type=float,
+        default=120.0,
+        help="sensed: simulated s per episode at most (default 120)",
+    )
+    ap.add_argument(
+        "--sensed-knowledge",
+        choices=["unknown", "partial"],
+        default="unknown",
+        help="sensed: what the robot knows of the map (default unknown)",
     )
     ap.add_argument(
         "--map-families",
@@ -566,6 +611,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         report["replan"] = section_replan(args)
     if "maps" in args.sections:
         report["maps"] = section_maps(args)
+    if "sensed" in args.sections:
+        report["sensed"] = section_sensed(args)
     if args.json:
         write_json(args.json, report)
     return 0

@@ -232,6 +232,8 @@ def test_compiled_groups_against_the_reference():
         pts = rng.uniform(0.0, rng.uniform(0.3, 8.0), size=(n, 2))
         if rng.random() < 0.3:
             pts = np.round(pts, 1)  # links at exactly the link distance
+        if rng.random() < 0.2:  # clusters far apart: cells too many for a dense table
+            pts += rng.integers(0, 3, size=(n, 1)) * 900.0
         link = float(rng.choice([0.1, 0.3, rng.uniform(0.05, 1.0)]))
         i, j = _linked_pairs(pts, link)
         assert np.array_equal(_grid_components(pts, link), _component_labels(n, i, j))

@@ -204,3 +204,50 @@ def test_rays_never_hit_the_robot():
     raw, dist = scene.rangefinder_raw(), scene.rangefinder_distances()
     assert raw[18] == -1.0 and dist[18] == math.inf  # ray 18 points west
     assert dist[0] == pytest.approx(5.0 - 0.2, abs=TOL)  # east: the west wall's outer face
+
+
+def test_the_ring_cast_in_one_call_reads_what_the_sensors_read():
+    """``mj_multiRay`` (:class:`~apf_mujoco.sim.ray_ring.RayRing`, what ``step``
+    reads) against MuJoCo's sensor stage (what ``place_robot`` reads), pose by
+    pose in a grid world with a moving obstacle: the same readings in range, to
+    the bit, and -1 or the cutoff (MuJoCo's readings of nothing in range) where
+    the sensors read nothing in range."""
+    from apf_mujoco.bench.families import family_scenario
+
+    scn = family_scenario("grid", size=20.0, seed=1, n_cases=1, movers=1)
+    scene = build_scene(scn, scn.cases[0])
+    ring = scene._ring
+    assert ring is not None
+    rng = np.random.default_rng(4)
+    hits = 0
+    for p in rng.uniform(0.5, 19.5, size=(80, 2)):
+        scene.place_robot(p, yaw=float(rng.uniform(-3.0, 3.0)))
+        scene.set_moving_obstacles(float(rng.uniform(0.0, 30.0)))
+        sensors = scene.rangefinder_distances()
+        ring.cast(scene.model, scene.data)
+        raw = scene.rangefinder_raw()
+        assert np.array_equal(scene.rangefinder_distances(), sensors)
+        nothing = raw[~np.isfinite(sensors)]
+        assert np.all((nothing == -1.0) | (nothing == ring.cutoff))
+        hits += int(np.isfinite(sensors).sum())
+    assert hits > 1000
+    # and the stepped episode's readings are the ray caster's
+    scn = _scenario(rays=72)
+    scene = build_scene(scn, scn.cases[0])
+    scene.step(25)
+    p = scene.robot_xy()
+    want = expected_readings(scn, p, scene.ray_directions(), t=scene.time)
+    got = scene.rangefinder_distances()
+    assert np.array_equal(np.isfinite(got), np.isfinite(want))
+    np.testing.assert_allclose(got[np.isfinite(want)], want[np.isfinite(want)], atol=TOL)
+
+
+def test_a_robot_with_other_sensors_keeps_the_sensor_stage():
+    from apf_mujoco.sim.ray_ring import RayRing
+
+    scn = _scenario(rays=8)
+    scene = build_scene(scn, scn.cases[0])
+    sites, adr = scene.rangefinder_site_ids, scene.rangefinder_adr
+    assert RayRing.of(scene.model, adr, sites) is not None
+    # a ring of fewer sensors than the model has: some other sensor is there
+    assert RayRing.of(scene.model, slice(adr.start, adr.stop - 1), sites[:-1]) is None

@@ -268,3 +268,27 @@ def test_actuators_drive_the_robot_and_stop_at_a_wall():
     assert taken < 20_000
     assert scene.robot_contacts() == [("robot/disc", "wall_east")]
     assert scene.robot_xy()[0] > 10.0 - 0.35 - 0.01
+
+
+def test_min_clearance_from_the_near_geoms_is_the_least_over_every_geom():
+    """:class:`~apf_mujoco.sim.nearest_gap.NearestGap` measures only the geoms
+    near the robot: along a random walk with jumps through a 30 m grid world
+    (500 boxes) with a moving obstacle, it gives exactly the least gap over
+    every geom, and measures them all only rarely."""
+    from apf_mujoco.bench.families import family_scenario
+
+    scn = family_scenario("grid", size=30.0, seed=3, n_cases=1, movers=1)
+    scene = build_scene(scn, scn.cases[0])
+    rng = np.random.default_rng(0)
+    xy = np.array(scn.cases[0].start, dtype=float)
+    queries = 0
+    for k in range(2000):
+        step = rng.normal(0.0, 0.05, 2) if rng.random() > 0.02 else rng.uniform(-10, 10, 2)
+        xy = np.clip(xy + step, 0.05, 29.95)
+        scene.place_robot(xy)
+        if k % 40 == 0:
+            scene.set_moving_obstacles(k * 0.05)
+        assert scene.min_clearance() == float(np.min(scene.obstacle_clearances()))
+        queries += 1
+    assert len(scene.obstacle_geom_ids) > 400
+    assert scene._nearest.full_measures <= 0.05 * queries

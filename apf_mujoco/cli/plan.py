@@ -18,7 +18,7 @@ def plan_results(scenario, cases, planner: str) -> list[dict]:
     """Plan every case (geometry only) and return SCENARIO.md result records."""
     from apf_mujoco.planning.planners import warm_up
 
-    warm_up()
+    warm_up(sensed=False)  # geometry only: the sensed kernels are not used
     out = []
     for case in cases:
         # geometry-only planning: the static map at t=0 (sensing needs `run`)

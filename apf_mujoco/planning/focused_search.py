@@ -42,6 +42,7 @@ def _rekey(hk, hv, size, dist, W, pad, h, box):
 def _focused_search(
     clr, margin, D0, cost, dist, nxt, done, hk, hv, state, touched, delta, via1, via2,
     length, h, W, pad, mark, stamp, targets, allowed, bound, box, max_settled,
+    band_head, band_next, band_w, listed,
 ):  # fmt: skip
     """:func:`~apf_mujoco.planning.grid_search._search` in A*'s order: the queue
     is a binary heap keyed by the distance from the goal plus the straight
@@ -51,8 +52,11 @@ def _focused_search(
     as in Dijkstra's order; the search stops once the least key passes
     ``bound``, or after ``max_settled`` cells (a work budget; negative: none).
     ``state`` holds [heap entries, cells touched]; ``touched`` lists every cell
-    whose distance was set. Returns the heap, ``touched`` (grown if needed) and
-    how many cells it settled."""
+    whose distance was set, once (``listed``). Each settled cell joins the list of its distance
+    band (``band_head[int(dist / band_w)]``, linked by ``band_next``: what
+    :func:`~apf_mujoco.planning.search_update._rewind_bands` reads). Returns the
+    heap, ``touched`` and ``band_head`` (grown if needed) and how many cells it
+    settled."""
     size, n_touched = state[0], state[1]
     left = _mark_targets(targets, done, mark, stamp)
     settled = 0
@@ -62,13 +66,21 @@ def _focused_search(
         if done[c]:
             continue
         settled, left, d, fc = _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left)
+        b = int(d / band_w)
+        if b >= band_head.shape[0]:
+            more = np.full(2 * b + 2, -1, dtype=np.int64)
+            more[: band_head.shape[0]] = band_head
+            band_head = more
+        band_next[c] = band_head[b]
+        band_head[b] = c
         for mv in range(delta.shape[0]):
             cc = c + delta[mv]
             if done[cc]:
                 continue
             nd = d + _move_cost(clr, margin, D0, cost, c, cc, via1[mv], via2[mv], length[mv], fc)
             if nd < dist[cc]:
-                if dist[cc] == np.inf:
+                if not listed[cc]:
+                    listed[cc] = True
                     touched = grown(touched, n_touched)
                     touched[n_touched] = cc
                     n_touched += 1
@@ -79,4 +91,4 @@ def _focused_search(
                 heap_push(hk, hv, size, nd + _to_box(cc, W, pad, h, box), cc)
                 size += 1
     state[0], state[1] = size, n_touched
-    return hk, hv, touched, settled
+    return hk, hv, touched, band_head, settled

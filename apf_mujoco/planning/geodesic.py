@@ -38,7 +38,6 @@ view, the taut way); their public names are importable from here too.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -169,23 +168,27 @@ def _cells_near(field: GeodesicField, q: np.ndarray) -> np.ndarray:
     return (j[:, None] * nx + i[None, :]).ravel()
 
 
+def _pieces(way: np.ndarray, step: float) -> np.ndarray:
+    """Per segment of the polyline ``way``: how many steps of at most ``step`` it takes."""
+    d = np.diff(way, axis=0)
+    L = np.hypot(d[:, 0], d[:, 1])
+    return np.maximum(1, np.ceil(L / step - 1e-9)).astype(np.int64)
+
+
 def _walk(way: np.ndarray, step: float) -> np.ndarray:
     """Points every ``step`` along the polyline ``way``, keeping its vertices."""
-    out = [way[:1]]
-    for a, b in itertools.pairwise(way):
-        L = float(np.hypot(*(b - a)))
-        k = max(1, math.ceil(L / step - 1e-9))
-        t = (np.arange(1, k + 1) / k)[:, None]
-        out.append(a + (b - a) * t)
-    return np.vstack(out)
+    if len(way) < 2:
+        return way[:1].copy()
+    k = _pieces(way, step)
+    seg = np.repeat(np.arange(len(k)), k)
+    s = np.arange(len(seg)) - np.repeat(np.cumsum(k) - k, k) + 1  # 1..k within a segment
+    t = (s / k[seg])[:, None]
+    a, b = way[:-1][seg], way[1:][seg]
+    return np.vstack([way[:1], a + (b - a) * t])
 
 
 def _last_vertex_index(way: np.ndarray, step: float) -> int:
     """Index in :func:`_walk` ``(way, step)`` of the way's last interior vertex (0 if none)."""
     if len(way) <= 2:
         return 0
-    idx = 0
-    for a, b in itertools.pairwise(way[:-1]):
-        L = float(np.hypot(*(b - a)))
-        idx += max(1, math.ceil(L / step - 1e-9))
-    return idx
+    return int(_pieces(way[:-1], step).sum())

@@ -15,13 +15,24 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from apf_mujoco.planning.corridor import CoarseGraph, Corridor
 from apf_mujoco.planning.focused_search import _focused_search, _rekey
 from apf_mujoco.planning.geodesic_grid import _MOVES, _PAD, _move_tables, _near_cells
 from apf_mujoco.planning.grid_search import _SLOTS, _search
 from apf_mujoco.planning.search_arrays import _Scratch, _ScratchPool
+from apf_mujoco.planning.search_update import (
+    _change_radius,
+    _changed_cells,
+    _rewind,
+    _rewind_bands,
+    reverse_moves,
+)
 from apf_mujoco.planning.world import WorldView
+
+#: Width (m) of the distance bands of an A*-order search's settled cells.
+_BAND = 1.0
 
 #: The piece labels and corridor of a search without a corridor (never read).
 _NO_CORRIDOR = (np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.bool_))
@@ -90,6 +101,11 @@ class GeodesicField:
         self._scratch: _Scratch | None = None
         self._e_node = np.zeros(0, dtype=np.int64)
         self._state = np.zeros(3, dtype=np.int64)
+        #: A seen map's grid this search moves on with
+        #: (:func:`~apf_mujoco.planning.geodesic_way.field_on`; else ``None``).
+        self.seen_grid: object | None = None
+        #: Its cells that see the goal and their distances, as last found there.
+        self.seen_seeds: tuple[np.ndarray, np.ndarray] = (seeds, seed_dist)
 
     def _arrays(self) -> _Scratch:
         """The per-cell arrays of this search, from the grid's pool; taken back
@@ -130,12 +146,14 @@ class GeodesicField:
         self._settled = 0
         if self.focused:
             self._box = np.full(4, np.nan)  # keyed for the first targets asked about
+            self._band_head = np.full(64, -1, dtype=np.int64)
             cap = max(1024, 8 * len(p))
             self._hk = np.zeros(cap)
             self._hv = np.zeros(cap, dtype=np.int64)
             self._hv[: len(p)] = p
             self._e_node = np.empty(cap, dtype=np.int64)
             self._e_node[: len(p)] = p
+            s.listed[p] = True
             self._state = np.array([len(p), len(p), 0], dtype=np.int64)
             return
         cur = int(s.dist[p].min() / h)
@@ -150,6 +168,102 @@ class GeodesicField:
             self._head[slot] = k
         self._state = np.array([cur, len(p), len(p)], dtype=np.int64)
 
+    def rebase(self, clearance: np.ndarray, seeds: np.ndarray, seed_dist: np.ndarray) -> None:
+        """Move this search onto a changed map of the same grid (``clearance``,
+        ``seeds`` and ``seed_dist`` as in the constructor): the cells the change
+        leaves exact keep their distances, the rest are searched again when
+        asked (:mod:`apf_mujoco.planning.search_update`). A search whose seeds
+        changed (the change is at the goal) starts over."""
+        if clearance.shape != self._clr.shape:
+            raise ValueError(f"rebase: a grid of shape {clearance.shape}, not {self._clr.shape}")
+        cells, was = _changed_cells(self._clr_flat, clearance.ravel())
+        self.rebase_cells(clearance, cells, was, seeds, seed_dist)
+
+    def rebase_cells(
+        self,
+        clearance: np.ndarray,
+        cells: np.ndarray,
+        was: np.ndarray,
+        seeds: np.ndarray,
+        seed_dist: np.ndarray,
+    ) -> None:
+        """:meth:`rebase` when the changed ``cells`` (padded, flat) and their
+        clearances before (``was``) are known; ``clearance`` may be this search's
+        own grid, changed in place."""
+        if self.corridor is not None:
+            raise ValueError("rebase: a search kept to a corridor (known maps) has no changed map")
+        if clearance.shape != self._clr.shape:
+            raise ValueError(f"rebase: a grid of shape {clearance.shape}, not {self._clr.shape}")
+        self._clr = clearance
+        self._clr_flat = clearance.ravel()
+        padded = self._padded(seeds)
+        seed_dist = np.asarray(seed_dist, dtype=np.float64)
+        same_seeds = np.array_equal(padded, self._seeds) and np.array_equal(
+            seed_dist, self._seed_dist
+        )
+        self._seeds, self._seed_dist = padded, seed_dist
+        s = self._scratch
+        if s is None or s.owner is not self:
+            return  # holds no search: the next question starts one
+        if not same_seeds:
+            self._reset()
+            return
+        off = np.hypot(*(self.centres(seeds) - self.goal).T) - seed_dist
+        slack = max(0.0, float(off.max(initial=0.0))) + 1e-9
+        m = _change_radius(
+            np.asarray(cells, dtype=np.int64), np.asarray(was, dtype=np.float64),
+            self._clr_flat, s.dist, s.done, self._W, _PAD, self.h,
+            float(self.goal[0]), float(self.goal[1]), slack,
+        )  # fmt: skip
+        if m == math.inf:
+            return
+        delta, via1, via2, length = self._tables
+        s.stamp += 1
+        if self.focused:  # the settled cells by distance band: only those past m are read
+            front = _rewind_bands(
+                self._clr_flat, self.margin, self._D0, self._cost, s.dist, s.nxt, s.done,
+                s.mark, s.stamp, self._band_head, s.band_next, _BAND, self._hv[: self._state[0]],
+                m, self._seeds, self._seed_dist, delta, via1, via2, length, reverse_moves(delta),
+            )  # fmt: skip
+            self._requeue(front)
+            return
+        touched, front = _rewind(
+            self._clr_flat, self.margin, self._D0, self._cost, s.dist, s.nxt, s.done, s.mark,
+            s.stamp, self._touched(), m, self._seeds, self._seed_dist, delta, via1, via2,
+            length, reverse_moves(delta),
+        )  # fmt: skip
+        self._queue(touched, front)
+
+    def _requeue(self, front: np.ndarray) -> None:
+        """The heap of an A*-order search after :func:`_rewind_bands`: its tentative
+        cells ``front``. The cells whose distance was ever set stay listed, once
+        (a forgotten one is not listed again when it is touched again)."""
+        self._box = np.full(4, np.nan)  # keyed for the next targets asked about
+        self._hk = np.zeros(max(1024, 2 * len(front)))
+        self._hv = np.zeros(len(self._hk), dtype=np.int64)
+        self._hv[: len(front)] = front
+        self._state[0] = len(front)
+
+    def _queue(self, touched: np.ndarray, front: np.ndarray) -> None:
+        """The bucket queue of a search in Dijkstra's order whose set distances are
+        those of ``touched``, ``front`` (its last cells) the tentative ones:
+        settled cells are the rest."""
+        s = self._scratch
+        cap = max(1024, 2 * len(touched))
+        self._e_node = np.empty(cap, dtype=np.int64)
+        self._e_node[: len(touched)] = touched
+        self._e_next = np.empty(cap, dtype=np.int64)
+        self._head = np.full(_SLOTS, -1, dtype=np.int64)
+        h = self.h
+        cur = int(s.dist[front].min() / h) if len(front) else 0
+        first = len(touched) - len(front)
+        for k in range(first, len(touched)):
+            c = touched[k]
+            slot = min(int(s.dist[c] / h), cur + _SLOTS - 1) % _SLOTS
+            self._e_next[k] = self._head[slot]
+            self._head[slot] = k
+        self._state = np.array([cur, len(touched), len(front)], dtype=np.int64)
+
     def focus(self, cells: np.ndarray) -> None:
         """Widen the corridor to hold the ways from ``cells`` to the goal; the
         search begins anew when it had settled cells in a narrower one (a no-op
@@ -162,6 +276,17 @@ class GeodesicField:
         self.corridor.widen(pieces)
         if self._scratch is not None and self._scratch.owner is self and self._settled:
             self._reset()
+
+    @property
+    def settings(self) -> tuple[float, float, float, float]:
+        """What the distances are measured with: cell size, free margin, ``D0``
+        and the clearance cost."""
+        return (self.h, self.margin, self._D0, self._cost)
+
+    @property
+    def grid_shape(self) -> tuple[int, ...]:
+        """The shape of the padded clearance grid searched."""
+        return self._clr.shape
 
     @property
     def clearance(self) -> np.ndarray:
@@ -233,11 +358,12 @@ class GeodesicField:
             self._box = box
             _rekey(self._hk, self._hv, size, sc.dist, self._W, _PAD, self.h, box)
         delta, via1, via2, length = self._tables
-        self._hk, self._hv, self._e_node, settled = _focused_search(
+        self._hk, self._hv, self._e_node, self._band_head, settled = _focused_search(
             self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
             self._hk, self._hv, self._state, self._e_node, delta, via1, via2, length, self.h,
             self._W, _PAD, sc.mark, sc.stamp, targets, allowed, float(bound), box,
-            -1 if self.budget is None else self.budget,
+            -1 if self.budget is None else self.budget, self._band_head, sc.band_next,
+            _BAND, sc.listed,
         )  # fmt: skip
         if self.budget is not None:
             self.budget -= int(settled)
@@ -277,7 +403,20 @@ class GeodesicField:
         """The cells from the settled cell ``c`` to the goal, one move apart."""
         nxt = self._arrays().nxt
         p = int(self._padded(np.array([c]))[0])
-        out = [p]
-        while nxt[out[-1]] >= 0:
-            out.append(int(nxt[out[-1]]))
-        return self._unpadded(np.asarray(out, dtype=np.int64))
+        return self._unpadded(_chain(nxt, p))
+
+
+@njit(cache=True)
+def _chain(nxt, p):
+    """``p``, ``nxt[p]``, ``nxt[nxt[p]]``, ... up to the cell whose ``nxt`` is negative."""
+    n = 1
+    c = p
+    while nxt[c] >= 0:
+        c = nxt[c]
+        n += 1
+    out = np.empty(n, dtype=np.int64)
+    c = p
+    for k in range(n):
+        out[k] = c
+        c = nxt[c]
+    return out

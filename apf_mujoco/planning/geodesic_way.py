@@ -5,7 +5,8 @@
 once per world view, on the grid's shared clearances and search arrays) and
 decides how its searches run: kept to a corridor on big known maps
 (:func:`uses_corridor`), in A*'s order on big seen maps
-(:func:`uses_focused_search`). :func:`geodesic_way` follows the field from a
+(:func:`uses_focused_search`); :func:`field_on` moves a seen map's search on
+to the next view where the map changed. :func:`geodesic_way` follows the field from a
 point to the goal and pulls the grid way taut on the exact geometry, so its
 points are checked against the true obstacles, never against the grid. The
 pull is ours, not the paper's RS: greedy chords as in Section 3.4, but a chord
@@ -25,6 +26,7 @@ from apf_mujoco.planning.geodesic_grid import _PAD, _grid_shape, _near_cells, cl
 from apf_mujoco.planning.regression_search import tolerant_regression_indices
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.search_arrays import _pool
+from apf_mujoco.planning.seen_grid import SeenGrid, reserve_grid, static_clearances
 from apf_mujoco.planning.world import WorldView
 
 
@@ -74,6 +76,19 @@ def prepare_geodesic(world: WorldView, params: Params, tuning: Tuning) -> None:
         map_graph(world, params, tuning)
 
 
+def prepare_seen_map(world: WorldView, params: Params, tuning: Tuning) -> None:
+    """Build before a sensed episode what its seen-map searches reuse: the search
+    arrays of ``world``'s grid and the grid's static part (border and the shapes
+    of ``world``, the map without sensed points: :func:`field_on`)."""
+    h, nx, ny = _grid_shape(world, tuning)
+    _pool((ny + 2 * _PAD) * (nx + 2 * _PAD)).reserve()
+    k = world.kernel
+    static = static_clearances(
+        k.boxes, k.circles, (k.width, k.height), k.radius, h, params.D0, _PAD
+    )
+    reserve_grid(static.shape)
+
+
 def geodesic_field(
     world: WorldView, goal: Sequence[float], params: Params, tuning: Tuning
 ) -> GeodesicField | None:
@@ -88,29 +103,113 @@ def geodesic_field(
     """
     g = np.asarray(goal, dtype=np.float64)
     h, _, _ = _grid_shape(world, tuning)
-    D0 = params.D0
     margin = max(tuning.min_wall_offset, 0.0)
     corridor = uses_corridor(world, tuning)
-    key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost, corridor)
+    key = (float(g[0]), float(g[1]), h, params.D0, margin, tuning.clearance_cost, corridor)
     memo = world.memo("geodesic")
     if key in memo:
         return memo[key]
+    field = _new_field(world, g, params, tuning)
+    memo[key] = field
+    while len(memo) > _FIELDS_KEPT:  # small: the per-cell arrays are the pool's
+        memo.pop(next(iter(memo)))
+    return field
+
+
+def _seeds(world: WorldView, g: np.ndarray, h: float, D0: float, margin: float):
+    """The grid's clearances, and the free cells that see the goal ``g`` and their distances."""
     clr = clearance_grid(world, h, D0)
     reach = 2.5 * h + D0
     seeds, seed_d = _near_cells(
         float(g[0]), float(g[1]), reach, clr, _PAD, margin, h, world.kernel, 0.0
     )
-    field = None
-    if len(seeds):
-        graph = map_graph(world, params, tuning) if corridor else None
-        # big seen maps (mostly unseen, so open, space) in A*'s order
-        field = GeodesicField(
-            g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
-            _pool(clr.size), focused=uses_focused_search(world, tuning),
-        )  # fmt: skip
-    memo[key] = field
-    while len(memo) > _FIELDS_KEPT:  # small: the per-cell arrays are the pool's
-        memo.pop(next(iter(memo)))
+    return clr, seeds, seed_d
+
+
+def _new_field(
+    world: WorldView, g: np.ndarray, params: Params, tuning: Tuning
+) -> GeodesicField | None:
+    h, _, _ = _grid_shape(world, tuning)
+    margin = max(tuning.min_wall_offset, 0.0)
+    clr, seeds, seed_d = _seeds(world, g, h, params.D0, margin)
+    if not len(seeds):
+        return None
+    graph = map_graph(world, params, tuning) if uses_corridor(world, tuning) else None
+    # big seen maps (mostly unseen, so open, space) in A*'s order
+    return GeodesicField(
+        g, h, margin, params.D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
+        _pool(clr.size), focused=uses_focused_search(world, tuning),
+    )  # fmt: skip
+
+
+def field_on(
+    view: WorldView,
+    goal: Sequence[float],
+    params: Params,
+    tuning: Tuning,
+    field: GeodesicField | None = None,
+) -> GeodesicField | None:
+    """The :class:`GeodesicField` of ``goal`` on the seen map ``view`` (sensed
+    worlds): ``field``, a search of the same goal made by this function on an
+    earlier view, moved onto ``view`` -- its grid patched where the sensed points
+    changed (:class:`~apf_mujoco.planning.seen_grid.SeenGrid`) and its search kept
+    where the change leaves it exact (:meth:`GeodesicField.rebase_cells`,
+    :mod:`apf_mujoco.planning.search_update`); else a new one (not memoised on the
+    view: it moves on with the map). ``None`` when no free cell sees the goal."""
+    g = np.asarray(goal, dtype=np.float64)
+    h, _, _ = _grid_shape(view, tuning)
+    margin = max(tuning.min_wall_offset, 0.0)
+    k = view.kernel
+    grid = getattr(field, "seen_grid", None)
+    same = (
+        field is not None
+        and isinstance(grid, SeenGrid)
+        and not uses_corridor(view, tuning)
+        and field.settings == (h, margin, params.D0, tuning.clearance_cost)
+        and field.focused == uses_focused_search(view, tuning)
+        and bool(np.array_equal(field.goal, g))
+        and grid.fits(k.boxes, k.circles, (k.width, k.height), k.radius)
+        and grid.clr.shape == field.grid_shape
+    )
+    if not same:
+        return _new_seen_field(view, g, params, tuning)
+    assert field is not None and isinstance(grid, SeenGrid)
+    cells, was = grid.patch(k.points)
+    reach = 2.5 * h + params.D0
+    # the cells that see the goal: as before where no point changed near it (what
+    # sets the clearances of the cells within reach, and of the segments to them)
+    if grid.unchanged_near(float(g[0]), float(g[1]), reach + params.D0 + k.radius + h):
+        seeds, seed_d = field.seen_seeds
+    else:
+        seeds, seed_d = _near_cells(
+            float(g[0]), float(g[1]), reach, grid.clr, _PAD, margin, h, k, 0.0
+        )
+    if not len(seeds):
+        return None
+    field.rebase_cells(grid.clr, cells, was, seeds, seed_d)
+    field.seen_seeds = (seeds, seed_d)
+    return field
+
+
+def _new_seen_field(
+    view: WorldView, g: np.ndarray, params: Params, tuning: Tuning
+) -> GeodesicField | None:
+    """A new field of ``g`` on ``view`` that :func:`field_on` can move on: its
+    grid is a :class:`~apf_mujoco.planning.seen_grid.SeenGrid` of its own."""
+    h, _, _ = _grid_shape(view, tuning)
+    margin = max(tuning.min_wall_offset, 0.0)
+    clr, seeds, seed_d = _seeds(view, g, h, params.D0, margin)
+    if not len(seeds) or uses_corridor(view, tuning):
+        return _new_field(view, g, params, tuning)
+    k = view.kernel
+    grid = SeenGrid(clr, k.points, k.boxes, k.circles, (k.width, k.height), k.radius, h,
+                    params.D0, _PAD)  # fmt: skip
+    field = GeodesicField(
+        g, h, margin, params.D0, tuning.clearance_cost, grid.clr, seeds, seed_d, None,
+        _pool(clr.size), focused=uses_focused_search(view, tuning),
+    )  # fmt: skip
+    field.seen_grid = grid
+    field.seen_seeds = (seeds, seed_d)
     return field
 
 

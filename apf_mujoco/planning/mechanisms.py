@@ -30,6 +30,8 @@ MECHANISMS: dict[str, str] = {
     "geodesic_escape": "rules ours, known map: escape along the way to the goal on the map",
     "geodesic_corridor": "rules ours, known map: the geodesic search keeps to a corridor (speed)",
     "seen_map_escape": "rules ours, sensed worlds: escape along the way on the map seen so far",
+    "seen_map_update": "rules ours, sensed worlds: the way's search is updated where the map "
+    "changed, not started over (speed)",
     "moving_prediction": "rules ours, sensed worlds: keep off where moving obstacles will be",
     "moving_clearance": "rules ours, sensed worlds: velocity commands give way to moving obstacles",
     "walk_back": "rules ours: walk back along the APF run to where the way to the goal is shorter",

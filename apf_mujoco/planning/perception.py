@@ -80,30 +80,54 @@ def segment_runs(scan: Scan) -> np.ndarray:
 
 
 def _segment_runs(scan: Scan) -> np.ndarray:
-    n = len(scan.distances)
-    hit = scan.hit
+    return _run_ids(scan.distances, scan.directions, scan.origin, float(scan.max_range))
+
+
+@njit(cache=True)
+def _run_ids(d, u, origin, max_range):
+    """:func:`segment_runs` of the scan ``origin``, ``u``, ``d``, ``max_range``:
+    a ray links to the next where both hit and their points are within the
+    larger of their link gaps (:func:`_link_gap`); runs are numbered from the
+    first hit whose link to its predecessor is broken (all one run when none is)."""
+    n = d.shape[0]
     ids = np.full(n, -1, dtype=np.int64)
-    if not hit.any():
+    hit = np.empty(n, dtype=np.bool_)
+    for i in range(n):
+        hit[i] = np.isfinite(d[i]) and d[i] < max_range
+    dtheta = 2 * math.pi / max(n, 1)
+    linked = np.zeros(n, dtype=np.bool_)
+    every = True
+    anyhit = False
+    for i in range(n):
+        if not hit[i]:
+            continue
+        anyhit = True
+        j = (i + 1) % n
+        if hit[j]:
+            gx = (origin[0] + u[j, 0] * d[j]) - (origin[0] + u[i, 0] * d[i])
+            gy = (origin[1] + u[j, 1] * d[j]) - (origin[1] + u[i, 1] * d[i])
+            lg = max(max(0.25, 3.0 * d[i] * dtheta), max(0.25, 3.0 * d[j] * dtheta))
+            linked[i] = np.hypot(gx, gy) <= lg
+        every = every and linked[i]
+    if not anyhit:
         return ids
-    pts = scan.points
-    nxt = np.roll(np.arange(n), -1)
-    gap = np.hypot(*(pts[nxt] - pts).T)
-    linked = (
-        hit
-        & hit[nxt]
-        & (gap <= np.maximum(_link_gap(scan, scan.distances), _link_gap(scan, scan.distances[nxt])))
-    )
-    if linked[hit].all():  # one obstacle all round
-        ids[hit] = 0
+    if every:  # one obstacle all round
+        for i in range(n):
+            if hit[i]:
+                ids[i] = 0
         return ids
-    # start at a ray whose link to its predecessor is broken
-    prev_linked = np.roll(linked, 1)
-    starts = np.flatnonzero(hit & ~prev_linked)
-    order = (np.arange(n) + starts[0]) % n
-    # in that order, a new run begins at every hit not linked to its predecessor
-    h = hit[order]
-    run = np.cumsum(h & ~prev_linked[order]) - 1
-    ids[order[h]] = run[h]
+    start = 0
+    for i in range(n):
+        if hit[i] and not linked[(i - 1) % n]:
+            start = i
+            break
+    run = -1
+    for k in range(n):
+        i = (start + k) % n
+        if hit[i]:
+            if not linked[(i - 1) % n]:
+                run += 1
+            ids[i] = run
     return ids
 
 
@@ -179,20 +203,44 @@ def filled_gaps(scan: Scan, spacing: float, longest: float) -> np.ndarray:
     which no ray passed through (the hits alone leave gaps on a wall seen
     obliquely or far away, up to ``range * 2 pi / rays / sin(angle)`` wide)."""
     ids = segment_runs(scan)
-    n = len(ids)
-    if n < 2:
+    if len(ids) < 2:
         return np.zeros((0, 2))
-    pts = scan.points
-    j = np.roll(np.arange(n), -1)
-    gap = np.hypot(*(pts[j] - pts).T)
-    pair = (ids >= 0) & (ids == ids[j]) & (gap > spacing) & (gap <= longest)
-    if not pair.any():
-        return np.zeros((0, 2))
-    a, b, g = pts[pair], pts[j[pair]], gap[pair]
-    k = np.ceil(g / spacing).astype(np.int64)  # pieces per gap
-    rep = np.repeat(np.arange(len(k)), k - 1)
-    t = (np.arange(len(rep)) - np.repeat(np.cumsum(k - 1) - (k - 1), k - 1) + 1) / k[rep]
-    return a[rep] + (b[rep] - a[rep]) * t[:, None]
+    return _fill(scan.points, ids, float(spacing), float(longest))
+
+
+@njit(cache=True)
+def _fill(pts, ids, spacing, longest):
+    """:func:`filled_gaps` of the hit points ``pts`` and their run ``ids``: from
+    each hit towards the next of its run, ``ceil(gap / spacing) - 1`` points at
+    equal fractions of the gap, for gaps over ``spacing`` and at most ``longest``."""
+    n = ids.shape[0]
+    total = 0
+    for i in range(n):
+        total += max(0, _gap_pieces(pts, ids, i, spacing, longest) - 1)
+    out = np.empty((total, 2))
+    m = 0
+    for i in range(n):
+        j = (i + 1) % n
+        k = _gap_pieces(pts, ids, i, spacing, longest)
+        for s in range(1, k):
+            t = s / k
+            out[m, 0] = pts[i, 0] + (pts[j, 0] - pts[i, 0]) * t
+            out[m, 1] = pts[i, 1] + (pts[j, 1] - pts[i, 1]) * t
+            m += 1
+    return out
+
+
+@njit(cache=True, inline="always")
+def _gap_pieces(pts, ids, i, spacing, longest):
+    """Into how many pieces of at most ``spacing`` :func:`_fill` cuts the gap from
+    hit ``i`` to the next (0: not filled, another run or no gap to fill)."""
+    j = (i + 1) % ids.shape[0]
+    if ids[i] < 0 or ids[i] != ids[j]:
+        return 0
+    g = np.hypot(pts[j, 0] - pts[i, 0], pts[j, 1] - pts[i, 1])
+    if g > spacing and g <= longest:
+        return int(np.ceil(g / spacing))
+    return 0
 
 
 #: Cell keys of ``ObstacleMemory(evidence=True)``: cell indices shifted and packed in one int.
@@ -295,8 +343,14 @@ class ObstacleMemory:
         self._arr = None
 
     def _update_with_evidence(self, scan: Scan, keep: np.ndarray | None) -> None:
-        pts = self._xy
         n = len(scan.distances)
+        # only points in range can be passed, and only their neighbours within 3
+        # cells tell their wall's direction: a box round the robot holds both
+        half_max = max(0.5 * self.cell, scan.max_range * math.sin(math.pi / n))
+        box = scan.max_range + half_max + 4.0 * self.cell
+        off = np.abs(self._xy - scan.origin)
+        near = np.flatnonzero((off[:, 0] <= box) & (off[:, 1] <= box))
+        pts = self._xy[near]
         if len(pts):
             rel = pts - scan.origin
             ang = np.arctan2(rel[:, 1], rel[:, 0])
@@ -316,7 +370,7 @@ class ObstacleMemory:
             )
             if passed.any():
                 idx = np.flatnonzero(passed)
-                idx = idx[~_grazing(pts, idx, u[idx], self.cell)]
+                idx = near[idx[~_grazing(pts, idx, u[idx], self.cell)]]
                 self._count[idx] -= 1
                 alive = self._count > 0
                 if not alive.all():
@@ -388,16 +442,39 @@ def _grid_components(pts, link):
         cy[p] = math.floor((pts[p, 1] - y0) / link)
     span = cy.max() + 3
     key = (cx + 1) * span + (cy + 1)
-    order = np.argsort(key, kind="mergesort")
-    sk = key[order]
+    cols = cx.max() + 3
+    dense = cols * span <= max(8 * n, 1 << 20)
+    if dense:  # the points of each cell by a counting sort, looked up directly
+        first = np.zeros(cols * span + 1, dtype=np.int64)
+        for p in range(n):
+            first[key[p] + 1] += 1
+        for c in range(cols * span):
+            first[c + 1] += first[c]
+        order = np.empty(n, dtype=np.int64)
+        fill = first[:-1].copy()
+        for p in range(n):
+            order[fill[key[p]]] = p
+            fill[key[p]] += 1
+        sk = key[:0]
+    else:  # a sparse spread: sorted keys, searched
+        order = np.argsort(key, kind="mergesort")
+        sk = key[order]
+        first = key[:0]
     parent = np.arange(n)
     L2 = link * link
     for p in range(n):
         for di in range(-1, 2):
             for dj in range(-1, 2):
                 k = (cx[p] + 1 + di) * span + (cy[p] + 1 + dj)
-                a = np.searchsorted(sk, k)
-                while a < n and sk[a] == k:
+                if dense:
+                    a = first[k]
+                    end = first[k + 1]
+                else:
+                    a = np.searchsorted(sk, k)
+                    end = a
+                    while end < n and sk[end] == k:
+                        end += 1
+                while a < end:
                     q = order[a]
                     a += 1
                     if q <= p:

@@ -136,7 +136,7 @@ def plan(
     s = check_point("start", start, world)
     g = check_point("goal", goal, world)
     if not _warmed:
-        warm_up()  # compile the kernels before the time budget starts
+        warm_up(sensed=False)  # compile the kernels before the time budget starts
     tuning = tuning or Tuning()
     prep_ms = prepare(world, params, tuning, planner)
     t0 = time.perf_counter()
@@ -176,29 +176,33 @@ def prepare(
 
 
 _warmed = False
+_warmed_sensed = False
 
 
-def warm_up() -> None:
-    """Load the compiled kernels (numba) once -- the one-shot planners' and the
-    sensed-world ones of the replanner -- so that the first timed plan is not
-    charged with it (:func:`plan` calls it before its first plan: compiling on
-    a fresh install takes a minute, which must not eat a plan's time budget).
-    Cheap after the first run (the machine code is cached)."""
-    global _warmed
-    if _warmed:
-        return
-    _warmed = True
-    from apf_mujoco.planning.replanning import warm_up_sensed
-    from apf_mujoco.planning.scenario import Box, Cylinder
+def warm_up(sensed: bool = True) -> None:
+    """Load the compiled kernels (numba) once -- the one-shot planners' and, with
+    ``sensed``, the sensed-world ones of the replanner -- so that the first timed
+    plan is not charged with it (:func:`plan` calls it, without the sensed ones,
+    before its first plan: compiling on a fresh install takes a minute, which
+    must not eat a plan's time budget). Cheap after the first run (the machine
+    code is cached); a one-shot ``plan`` command loads only what it uses."""
+    global _warmed, _warmed_sensed
+    if not _warmed:
+        _warmed = True
+        from apf_mujoco.planning.scenario import Box, Cylinder
 
-    world = WorldView.from_shapes(
-        (6.0, 6.0), 0.2, [Box((3.0, 3.0), (0.4, 2.0)), Cylinder((3.0, 5.0), 0.3)]
-    )
-    for name in PLANNERS:
-        plan(world, (1.0, 3.0), (5.0, 3.0), Params(), name)
-    # the corridor's kernels (a big map's geodesic search: this one is small)
-    plan(world, (1.0, 3.0), (5.0, 3.0), Params(), tuning=Tuning(geodesic_corridor_cells=1))
-    warm_up_sensed()
+        world = WorldView.from_shapes(
+            (6.0, 6.0), 0.2, [Box((3.0, 3.0), (0.4, 2.0)), Cylinder((3.0, 5.0), 0.3)]
+        )
+        for name in PLANNERS:
+            plan(world, (1.0, 3.0), (5.0, 3.0), Params(), name)
+        # the corridor's kernels (a big map's geodesic search: this one is small)
+        plan(world, (1.0, 3.0), (5.0, 3.0), Params(), tuning=Tuning(geodesic_corridor_cells=1))
+    if sensed and not _warmed_sensed:
+        _warmed_sensed = True
+        from apf_mujoco.planning.replanning import warm_up_sensed
+
+        warm_up_sensed()
 
 
 def plan_case(

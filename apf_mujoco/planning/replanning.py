@@ -56,6 +56,7 @@ import numpy as np
 from apf_mujoco.planning.apf import ApfOutcome, apf_point_sequence, default_step_budget
 from apf_mujoco.planning.escape import Escape, EscapeState, follow_escape
 from apf_mujoco.planning.geodesic import geodesic_way
+from apf_mujoco.planning.geodesic_way import prepare_seen_map
 from apf_mujoco.planning.moving_obstacles import MIN_HITS, MovingObstacles, evasion
 from apf_mujoco.planning.perception import ObstacleMemory, Scan, _grid_components, scan_obstacles
 from apf_mujoco.planning.plan_result import PlannerError, PlanResult, finite_point
@@ -154,6 +155,17 @@ class Replanner:
         self._standing_plans = 0
         #: Where and when the robot last moved ``tuning.stalled_radius`` away.
         self._anchor: tuple[float, np.ndarray] | None = None
+
+    def prepare(self) -> float:
+        """Build, before the first control step, what the replanning reuses step
+        after step (rules ``"ours"``, sensed worlds: the seen map's search arrays
+        and the static part of its grid,
+        :func:`~apf_mujoco.planning.geodesic_way.prepare_seen_map`); the
+        milliseconds it took."""
+        t0 = time.perf_counter()
+        if self.seen is not None:
+            prepare_seen_map(self.static_view, self.params, self.tuning)
+        return (time.perf_counter() - t0) * 1e3
 
     @property
     def rules_used(self) -> list[str]:
@@ -434,6 +446,21 @@ def warm_up_sensed() -> None:
     # the seen map's search: in A*'s order (big grids; this one is small) and plain
     geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning(geodesic_corridor_cells=1))
     geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning())
-    memory = ObstacleMemory()
-    memory.update(scan)
-    memory.groups()
+    # a seen map's way made on one view, then moved on to the next (grid patched)
+    moved = world.with_points(pts + 0.05, groups)
+    for cells in (1, 100_000):
+        seen = SeenMapEscape(Params(), Tuning(geodesic_corridor_cells=cells))
+        for view in (world, moved):
+            seen.way = None
+            seen.way_from(view, np.array([2.5, 1.0]), np.array([6.0, 3.0]))
+    movers = MovingObstacles((8.0, 6.0))  # the moving-hit test needs a few scans of history
+    for k in range(6):
+        movers.moving_hits(
+            simulate_scan((2.0 + 0.05 * k, 3.0), [Box((3.0, 3.0), (0.4, 3.0))], 3.0, 36), 0.05 * k
+        )
+    movers.update(pts[:5], 0.3)
+    for evidence in (False, True):
+        memory = ObstacleMemory(evidence=evidence)
+        memory.update(scan)
+        memory.update(simulate_scan((2.2, 3.1), [Box((4.0, 3.0), (0.4, 3.0))], 3.0, 36))
+        memory.groups()

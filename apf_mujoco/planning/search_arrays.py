@@ -25,8 +25,9 @@ class _Owner(Protocol):
 
 
 class _Scratch:
-    """The per-cell arrays of one search: distances, next cells, settled flags
-    and the marks of the cells asked about (compared with ``stamp``)."""
+    """The per-cell arrays of one search: distances, next cells, settled flags,
+    the marks of the cells asked about (compared with ``stamp``) and the links
+    of the distance bands of settled cells."""
 
     def __init__(self, n: int) -> None:
         # filled, not np.zeros/np.empty: every page is touched now, not in a search
@@ -36,14 +37,36 @@ class _Scratch:
         self.mark = np.full(n, 0, dtype=np.int64)
         self.stamp = 0
         self.owner: _Owner | None = None
+        self._band_next: np.ndarray | None = None
+        self._listed: np.ndarray | None = None
+
+    @property
+    def band_next(self) -> np.ndarray:
+        """A*-order searches (made on first use): the next settled cell of the same
+        distance band (written when a cell is settled, read only then)."""
+        if self._band_next is None:
+            self._band_next = np.full(self.dist.shape[0], -1, dtype=np.int64)
+        return self._band_next
+
+    @property
+    def listed(self) -> np.ndarray:
+        """A*-order searches (made on first use): whether the cell is in the
+        search's list of cells whose distance was set (once, even when forgotten
+        and set again)."""
+        if self._listed is None:
+            self._listed = np.full(self.dist.shape[0], False)
+        return self._listed
 
     def clear(self, touched: np.ndarray) -> None:
         """Undo a search that set the distances of ``touched`` (and no others)."""
         self.dist[touched] = np.inf
         self.done[touched] = False
+        if self._listed is not None:
+            self._listed[touched] = False
 
 
-#: Cells of search arrays a pool keeps per grid size (some 25 bytes each).
+#: Cells of search arrays a pool keeps per grid size (some 25 bytes each; 34 in
+#: A*-order searches).
 _POOL_CELLS = 2_000_000
 
 

@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apf_mujoco.planning.geodesic import GeodesicField, geodesic_field, way_on
+from apf_mujoco.planning.geodesic_way import field_on
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.world import WorldView
@@ -101,7 +102,10 @@ class SeenMapEscape:
         self.pending = False
         #: Steps that spent the budget so (for the benchmarks).
         self.pending_steps = 0
+        #: Cells the searches for ways settled (the work: for tests and benchmarks).
+        self.cells_settled = 0
         self._search: GeodesicField | None = None
+        self._field: GeodesicField | None = None
         self._step = 0
 
     def begin(self) -> None:
@@ -124,17 +128,15 @@ class SeenMapEscape:
         if kept is not None:
             self._search = None
             return kept
-        # the geodesic on the view's shapes and sensed points, unseen space free;
-        # a search that spent its budget at the last step goes on first
-        field = self._search
-        if field is None or float(np.hypot(*(field.goal - goal))) > self.params.step:
-            field = geodesic_field(view, goal, self.params, self.tuning)
-            if field is None:
-                self.way = None
-                return None
+        field = self._field_for(view, goal)
+        if field is None:
+            self.way = None
+            return None
         if field.focused:  # big grids: a bounded step (small ones are searched whole)
             field.budget = self.tuning.seen_map_step_cells
+        before = field.settled
         pts = way_on(field, view, q, self.params, self.tuning)
+        self.cells_settled += max(0, field.settled - before)
         if field.exhausted:
             self._search = field
             self.pending = True
@@ -153,6 +155,27 @@ class SeenMapEscape:
         floor = keep * np.minimum(view.path_clearances(pts), self.params.D0)
         self.way = SeenWay(pts, floor, np.array(goal, dtype=float), self._step)
         return pts
+
+    def _field_for(self, view: WorldView, goal: np.ndarray) -> GeodesicField | None:
+        """The search for the way on ``view``: the geodesic on its shapes and
+        sensed points, unseen space free. With ``seen_map_update`` the last
+        search of this goal moved onto ``view`` where the map changed
+        (:func:`~apf_mujoco.planning.geodesic_way.field_on`); without, a search
+        that spent its budget at the last step goes on on the map it began with,
+        and any other starts anew."""
+        last = self._field
+        if last is not None and float(np.hypot(*(last.goal - goal))) > self.params.step:
+            last = self._search = None
+        if self.tuning.enabled("seen_map_update"):
+            field = field_on(
+                view, goal if last is None else last.goal, self.params, self.tuning, last
+            )
+        elif self._search is not None:
+            field = self._search
+        else:
+            field = geodesic_field(view, goal, self.params, self.tuning)
+        self._field = field
+        return field
 
     def _kept(self, view: WorldView, q: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
         way = self.way

@@ -127,16 +127,31 @@ def _grid(lo: np.ndarray, hi: np.ndarray, margin: float) -> Grid:
             if int((wide * high).sum()) <= INDEX_MAX_ENTRIES:
                 break
         cell *= 2.0
-    # every (item, cell) pair, items ascending: a stable sort by cell keeps them so
-    per = wide * high
-    item = np.repeat(np.arange(n, dtype=np.int64), per)
-    k = np.arange(len(item), dtype=np.int64) - np.repeat(np.cumsum(per) - per, per)
-    w = np.repeat(wide, per)
-    cells = (np.repeat(j0, per) + k // w) * nx + np.repeat(i0, per) + k % w
-    order = np.argsort(cells, kind="stable")
+    start, items = _csr(i0, i1, j0, j1, nx, ny)
+    return Grid(x0, y0, float(cell), nx, ny, float(margin), start, items)
+
+
+@njit(cache=True)
+def _csr(i0, i1, j0, j1, nx, ny):
+    """Every item ``k`` listed in the cells ``[i0[k], i1[k]] x [j0[k], j1[k]]``,
+    CSR-packed by cell, items ascending within a cell (a counting sort: time in
+    proportion to the entries, not to their logarithm)."""
     start = np.zeros(nx * ny + 1, dtype=np.int64)
-    np.cumsum(np.bincount(cells, minlength=nx * ny), out=start[1:])
-    return Grid(x0, y0, float(cell), nx, ny, float(margin), start, item[order])
+    for k in range(i0.shape[0]):
+        for j in range(j0[k], j1[k] + 1):
+            for i in range(i0[k], i1[k] + 1):
+                start[j * nx + i + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    items = np.empty(start[nx * ny], dtype=np.int64)
+    for k in range(i0.shape[0]):
+        for j in range(j0[k], j1[k] + 1):
+            for i in range(i0[k], i1[k] + 1):
+                c = j * nx + i
+                items[fill[c]] = k
+                fill[c] += 1
+    return start, items
 
 
 def _slack(*arrays: np.ndarray, size: tuple[float, float]) -> float:

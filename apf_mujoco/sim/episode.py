@@ -55,6 +55,7 @@ tracker, clearance filter, speed governor; shared with the Gymnasium expert
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -219,9 +220,11 @@ def _start_replanning(
     _warm_up()
     scene = _ready_scene(scenario, case, scene, robot_xml, physics_dt)
     scene.set_moving_obstacles(0.0)
-    hook = _ReplanHook(Replanner(scenario, case, planner, seed=seed))
+    replanner = Replanner(scenario, case, planner, seed=seed)
+    prepare_ms = replanner.prepare()
+    hook = _ReplanHook(replanner)
     first = hook.plan(0.0, np.array(case.start, dtype=float), case.goal, scene)
-    return scene, hook, first
+    return scene, hook, dataclasses.replace(first, prepare_ms=first.prepare_ms + prepare_ms)
 
 
 def _plan_once(

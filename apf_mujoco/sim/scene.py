@@ -43,6 +43,8 @@ import mujoco
 import numpy as np
 
 from apf_mujoco.planning.scenario import Box, Case, Scenario
+from apf_mujoco.sim.nearest_gap import NearestGap
+from apf_mujoco.sim.ray_ring import RayRing
 from apf_mujoco.sim.scene_spec import (
     CONTACT_TOLERANCE,
     DEFAULT_ROBOT_XML,
@@ -108,6 +110,8 @@ class Scene:
     moving_obstacle_geom_ids: np.ndarray
     _clearance_arrays: tuple[np.ndarray, ...] = field(init=False, repr=False)
     _moving_rows: np.ndarray = field(init=False, repr=False)
+    _nearest: NearestGap = field(init=False, repr=False)
+    _ring: RayRing | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # Per obstacle geom: centre (x, y), in-plane axes (2x2), half sizes, rounding.
@@ -122,6 +126,10 @@ class Scene:
         axes = d.geom_xmat[ids].reshape(-1, 3, 3)[:, :2, :2].copy()
         self._clearance_arrays = (centre, axes, half, rounding)
         self._moving_rows = np.flatnonzero(np.isin(ids, self.moving_obstacle_geom_ids))
+        self._ring = RayRing.of(m, self.rangefinder_adr, self.rangefinder_site_ids)
+        self._nearest = NearestGap(
+            centre, axes, half, rounding, self._moving_rows, self.robot_radius, self._gaps_of
+        )
 
     # ------------------------------------------------------------------ properties
     @property
@@ -195,9 +203,11 @@ class Scene:
         motion = self.case.target_motion
         flags = m.opt.disableflags
         no_sensors = flags | int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+        cast = self._ring is not None  # the ring cast by mj_multiRay, not the sensor stage
         try:
             for k in range(n):
-                m.opt.disableflags = flags if (sense and k == n - 1) else no_sensors
+                sensed = sense and k == n - 1
+                m.opt.disableflags = flags if (sensed and not cast) else no_sensors
                 mujoco.mj_step2(m, d)
                 if animate:
                     if self.moving_obstacle_mocap_ids:
@@ -205,6 +215,8 @@ class Scene:
                     if motion is not None:
                         self.set_target(motion.position_at(d.time), refresh=False)
                 mujoco.mj_step1(m, d)
+                if sensed and cast:
+                    self._ring.cast(m, d)
                 if stop_on_contact and d.ncon and self.in_collision():
                     return k + 1
         finally:
@@ -352,24 +364,36 @@ class Scene:
         axes = self._clearance_arrays[1]
         return self._gap(q), np.einsum("nij,nj->ni", axes, grad)
 
-    def _local(self, xy: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Per geom: ``|local| - half size`` and the robot centre (or ``xy``) in its frame."""
+    def _moved(self) -> tuple[np.ndarray, ...]:
+        """The clearance rows, the moving geoms' where they are now."""
         d = self.data
         ids = self.obstacle_geom_ids
-        centre, axes, half, _ = self._clearance_arrays
+        centre, axes, _, _ = arrays = self._clearance_arrays
         moving = self._moving_rows
         if len(moving):
             centre[moving] = d.geom_xpos[ids[moving], :2]
             axes[moving] = d.geom_xmat[ids[moving]].reshape(-1, 3, 3)[:, :2, :2]
-        rel = (self.robot_xy() if xy is None else np.asarray(xy, dtype=float)) - centre
-        # rel in each geom's frame: local_j = sum_i R_ij rel_i (R's columns = geom axes)
-        local = np.einsum("nij,ni->nj", axes, rel)
-        return np.abs(local) - half, local
+        return arrays
 
-    def _gap(self, q: np.ndarray) -> np.ndarray:
+    def _local(
+        self, xy: np.ndarray | None, rows: np.ndarray | slice = slice(None)
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Per geom (of ``rows``): ``|local| - half size`` and the robot centre (or
+        ``xy``) in its frame."""
+        centre, axes, half, _ = self._moved()
+        rel = (self.robot_xy() if xy is None else np.asarray(xy, dtype=float)) - centre[rows]
+        # rel in each geom's frame: local_j = sum_i R_ij rel_i (R's columns = geom axes)
+        local = np.einsum("nij,ni->nj", axes[rows], rel)
+        return np.abs(local) - half[rows], local
+
+    def _gap(self, q: np.ndarray, rows: np.ndarray | slice = slice(None)) -> np.ndarray:
         outside = np.sqrt(np.sum(np.maximum(q, 0.0) ** 2, axis=1))
         inside = np.minimum(np.max(q, axis=1), 0.0)
-        return outside + inside - self._clearance_arrays[3] - self.robot_radius
+        return outside + inside - self._clearance_arrays[3][rows] - self.robot_radius
+
+    def _gaps_of(self, rows: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        """:meth:`obstacle_clearances` of the geoms of ``rows`` only."""
+        return self._gap(self._local(xy, rows)[0], rows)
 
     @property
     def drive_time_constant(self) -> float:
@@ -380,8 +404,10 @@ class Scene:
         return mass / kv if kv > 0 else 0.0
 
     def min_clearance(self) -> float:
-        """Smallest gap (m) between the robot disc and any wall or obstacle; < 0 overlaps."""
-        return float(np.min(self.obstacle_clearances()))
+        """Smallest gap (m) between the robot disc and any wall or obstacle; < 0 overlaps
+        (exactly the least of :meth:`obstacle_clearances`, measured on the geoms
+        near the robot: :class:`~apf_mujoco.sim.nearest_gap.NearestGap`)."""
+        return self._nearest.least(self.robot_xy())
 
 
 def build_scene(

@@ -115,8 +115,9 @@ class Tuning:
     #: on the map seen so far is made anew at least every this many control steps ...
     seen_map_refresh_steps: int = 40
     #: ... on big grids (over ``geodesic_corridor_cells``) a way is searched for
-    #: at most this many cells per control step (then on at the next step) ...
-    seen_map_step_cells: int = 40_000
+    #: at most this many cells per control step (then on at the next step: some
+    #: 13 ms here, so that a step with a new way on it stays within 25 ms) ...
+    seen_map_step_cells: int = 30_000
     #: ... and a goal the seen map cuts off for this long (s) is unreachable.
     unreachable_after_s: float = 3.0
 

@@ -1,0 +1,240 @@
+"""A geodesic search moved onto a changed map: what stays exact is kept, not searched again.
+
+In a sensed world (rules ``"ours"``, :mod:`apf_mujoco.planning.seen_map`) the
+map seen so far changes step after step, and each change used to start the
+way on it anew: one search from the goal over the whole region between the
+goal and the robot, tens of thousands of cells on a 100 m map, again and again
+as walls come into view. But the search is rooted at the goal and the new walls
+are where the robot is, at the far end of it: every cell whose way to the goal
+stays clear of the change keeps its distance. This is the principle of D* Lite
+(Koenig and Likhachev, 2002: repair the search where the map changed); we do
+it the simple way, by rewinding a Dijkstra (or A*-order) search from the goal
+to the distance the change cannot reach, and going on from there.
+
+**Which cells keep their distance.** A move's cost, and whether it is free,
+depend on its two cells and the two it passes through
+(:mod:`apf_mujoco.planning.geodesic_grid`), all within 2 cells (Chebyshev) of
+the move's first cell. Let ``m`` (:func:`_change_radius`) be the least, over
+every cell ``x`` within 2 cells of a cell whose clearance changed, of a lower
+bound of its distance on both maps: its settled distance where the change
+only lowered clearances (distances can only grow there), else the straight
+distance from ``x`` to the goal (a move costs at least its length,
+and a seed's distance is its straight distance to the goal). A settled
+cell of distance below ``m`` keeps its way (no cell of it is near the change)
+and no new way can be shorter (it would pass near the change, where every
+distance is at least ``m``): its distance and next cell are exact on the new
+map. :func:`_rewind` keeps those, forgets the rest, gives each forgotten cell
+that borders a kept one its tentative distance from them (as the search would
+have), and returns them for the queue. The moves out of a kept cell are all
+unchanged, so every cell a kept one reaches was touched by the search and is
+among those.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from apf_mujoco.planning.binary_heap import grown
+from apf_mujoco.planning.geodesic_grid import _cost_factor, _move_cost
+
+__all__ = ["reverse_moves"]
+
+
+def reverse_moves(delta: np.ndarray) -> np.ndarray:
+    """For each move (flat offset ``delta[k]``), the index of the opposite move."""
+    where = {int(d): k for k, d in enumerate(delta)}
+    return np.array([where[-int(d)] for d in delta], dtype=np.int64)
+
+
+@njit(cache=True)
+def _changed_cells(old, new):
+    """The cells whose clearance differs between ``old`` and ``new`` (flat), and
+    their clearance in ``old``."""
+    n = 0
+    for c in range(old.shape[0]):
+        if old[c] != new[c]:
+            n += 1
+    cells = np.empty(n, dtype=np.int64)
+    was = np.empty(n)
+    k = 0
+    for c in range(old.shape[0]):
+        if old[c] != new[c]:
+            cells[k] = c
+            was[k] = old[c]
+            k += 1
+    return cells, was
+
+
+@njit(cache=True)
+def _change_radius(cells, was, new, dist, done, W, pad, h, gx, gy, slack):
+    """``m`` of the module docstring: the least lower bound of the distance to
+    the goal ``(gx, gy)`` of the cells within 2 of a changed cell (``cells``,
+    padded and flat in a grid ``W`` wide, their clearance ``was`` before and
+    ``new`` now); ``inf`` when none changed. The straight distance to the goal
+    is a lower bound less ``slack``: how much nearer the goal than their seed
+    distance the seeds' centres are (0 but for rounding when it is their
+    distance)."""
+    rows = new.shape[0] // W
+    m = np.inf
+    for k in range(cells.shape[0]):
+        c = cells[k]
+        freed = new[c] > was[k]
+        cj = c // W
+        ci = c % W
+        for j in range(max(0, cj - 2), min(rows, cj + 3)):
+            y = (j - pad + 0.5) * h - gy
+            for i in range(max(0, ci - 2), min(W, ci + 3)):
+                x = j * W + i
+                v = math.sqrt(((i - pad + 0.5) * h - gx) ** 2 + y * y) - slack
+                if done[x] and not freed and dist[x] > v:
+                    v = dist[x]
+                if v < m:
+                    m = v
+    return m
+
+
+@njit(cache=True, inline="always")
+def _from_kept(u, clr, margin, D0, cost, dist, nxt, done, delta, via1, via2, length, rev):
+    """Give the forgotten cell ``u`` its tentative distance and next cell from its
+    kept (settled) neighbours, as the search would have; whether it has one."""
+    best = np.inf
+    arg = -1
+    for mv in range(delta.shape[0]):
+        v = u + delta[mv]
+        if not done[v]:  # done now means kept
+            continue
+        r = rev[mv]
+        fv = _cost_factor(clr[v], D0, cost)
+        nd = dist[v] + _move_cost(clr, margin, D0, cost, v, u, via1[r], via2[r], length[r], fv)
+        if nd < best:
+            best = nd
+            arg = v
+    if arg < 0:
+        return False
+    dist[u] = best
+    nxt[u] = arg
+    return True
+
+
+@njit(cache=True, inline="always")
+def _reseed(seeds, seed_dist, dist, nxt, done, front, n_front):
+    """The seeds' own distances where they are not kept and beat their tentative
+    one (added to ``front`` when they had none); the new length of ``front``."""
+    for k in range(seeds.shape[0]):
+        s = seeds[k]
+        if done[s] or not seed_dist[k] < dist[s]:
+            continue
+        if dist[s] == np.inf:  # not yet in the queue
+            front[n_front] = s
+            n_front += 1
+        dist[s] = seed_dist[k]
+        nxt[s] = -1
+    return n_front
+
+
+@njit(cache=True, inline="always")
+def _front(
+    reset, clr, margin, D0, cost, dist, nxt, done, seeds, seed_dist, delta, via1, via2,
+    length, rev,
+):  # fmt: skip
+    """The queue after forgetting the cells ``reset``: those of them with a kept
+    neighbour (at their tentative distance from it), then the seeds not kept."""
+    front = np.empty(reset.shape[0] + seeds.shape[0], dtype=np.int64)
+    n_front = 0
+    for k in range(reset.shape[0]):
+        u = reset[k]
+        if _from_kept(u, clr, margin, D0, cost, dist, nxt, done, delta, via1, via2, length, rev):
+            front[n_front] = u
+            n_front += 1
+    n_front = _reseed(seeds, seed_dist, dist, nxt, done, front, n_front)
+    return front[:n_front].copy()
+
+
+@njit(cache=True)
+def _rewind(
+    clr, margin, D0, cost, dist, nxt, done, mark, stamp, touched, m, seeds, seed_dist,
+    delta, via1, via2, length, rev,
+):  # fmt: skip
+    """Keep the settled cells of distance below ``m``; forget every other cell
+    of ``touched`` (those whose distance the search set); give each forgotten
+    one its tentative distance and next cell from its kept neighbours, and the
+    ``seeds`` theirs. Returns the cells whose distance is now set (kept and
+    tentative, each once; the tentative ones last) and the tentative ones: the
+    queue to go on from. ``mark`` is stamped with ``stamp`` (a fresh one) to
+    count each cell once."""
+    n = touched.shape[0]
+    out = np.empty(n + seeds.shape[0], dtype=np.int64)
+    reset = np.empty(n, dtype=np.int64)
+    n_out = 0
+    n_reset = 0
+    for k in range(n):
+        u = touched[k]
+        if mark[u] == stamp:
+            continue
+        mark[u] = stamp
+        if done[u] and dist[u] < m:
+            out[n_out] = u
+            n_out += 1
+        else:
+            dist[u] = np.inf
+            done[u] = False
+            nxt[u] = -1
+            reset[n_reset] = u
+            n_reset += 1
+    front = _front(
+        reset[:n_reset], clr, margin, D0, cost, dist, nxt, done, seeds, seed_dist, delta,
+        via1, via2, length, rev,
+    )  # fmt: skip
+    out[n_out : n_out + len(front)] = front
+    return out[: n_out + len(front)].copy(), front
+
+
+@njit(cache=True)
+def _rewind_bands(
+    clr, margin, D0, cost, dist, nxt, done, mark, stamp, band_head, band_next, band_w,
+    queued, m, seeds, seed_dist, delta, via1, via2, length, rev,
+):  # fmt: skip
+    """:func:`_rewind` of a search in A*'s order, in time for what it forgets:
+    its settled cells are listed by distance band (``band_head``, ``band_next``;
+    bands ``band_w`` wide), so only the bands from ``m`` on are read, and its
+    tentative cells are those ``queued`` in its heap (each once, not settled).
+    Forgets the settled cells of distance ``m`` or more and every tentative
+    one, then gives each its tentative distance from its kept neighbours, and
+    the seeds theirs. Returns the tentative cells: the heap to go on from."""
+    reset = np.empty(1024, dtype=np.int64)
+    n_reset = 0
+    b0 = int(m / band_w)
+    for b in range(max(b0, 0), band_head.shape[0]):
+        c = band_head[b]
+        band_head[b] = -1
+        while c >= 0:
+            nc = band_next[c]
+            if done[c] and dist[c] < m:  # band b0 holds some that stay
+                band_next[c] = band_head[b]
+                band_head[b] = c
+            else:
+                reset = grown(reset, n_reset)
+                mark[c] = stamp
+                dist[c] = np.inf
+                done[c] = False
+                nxt[c] = -1
+                reset[n_reset] = c
+                n_reset += 1
+            c = nc
+    for k in range(queued.shape[0]):
+        u = queued[k]
+        if done[u] or mark[u] == stamp:
+            continue
+        reset = grown(reset, n_reset)
+        mark[u] = stamp
+        dist[u] = np.inf
+        nxt[u] = -1
+        reset[n_reset] = u
+        n_reset += 1
+    return _front(
+        reset[:n_reset], clr, margin, D0, cost, dist, nxt, done, seeds, seed_dist, delta,
+        via1, via2, length, rev,
+    )  # fmt: skip
