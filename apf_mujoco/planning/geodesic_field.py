@@ -101,6 +101,9 @@ class GeodesicField:
         self._scratch: _Scratch | None = None
         self._e_node = np.zeros(0, dtype=np.int64)
         self._state = np.zeros(3, dtype=np.int64)
+        #: Cells settled by this field's searches, restarts and rebases included
+        #: (the work done: for tests and benchmarks).
+        self.work = 0
         #: A seen map's grid this search moves on with
         #: (:func:`~apf_mujoco.planning.geodesic_way.field_on`; else ``None``).
         self.seen_grid: object | None = None
@@ -332,7 +335,9 @@ class GeodesicField:
             return
         sc.stamp += 1
         if self.focused:
-            self._settled += self._settle_focused(sc, targets, allowed, bound)
+            n = self._settle_focused(sc, targets, allowed, bound)
+            self._settled += n
+            self.work += n
             return
         delta, via1, via2, length = self._tables
         if self.corridor is None:
@@ -346,6 +351,7 @@ class GeodesicField:
             self.corridor is not None, piece, corridor,
         )  # fmt: skip
         self._settled += int(settled)
+        self.work += int(settled)
 
     def _settle_focused(self, sc: _Scratch, targets: np.ndarray, allowed: int, bound) -> int:
         """:meth:`settle` by

@@ -240,8 +240,8 @@ class SeenGrid:
         self.dirty = np.zeros(self._ntx * self._nty, dtype=np.bool_)
 
     def __del__(self) -> None:  # its array serves the next grid of its shape
-        spare = _SPARE.setdefault(self.clr.shape, [])
-        if len(spare) < _SPARE_KEPT:
+        spare = _SPARE.setdefault(self.clr.shape, []) if isinstance(_SPARE, dict) else None
+        if spare is not None and len(spare) < _SPARE_KEPT:  # (not at interpreter exit)
             spare.append(self.clr)
 
     @staticmethod

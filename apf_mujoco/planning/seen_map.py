@@ -134,9 +134,9 @@ class SeenMapEscape:
             return None
         if field.focused:  # big grids: a bounded step (small ones are searched whole)
             field.budget = self.tuning.seen_map_step_cells
-        before = field.settled
+        before = field.work
         pts = way_on(field, view, q, self.params, self.tuning)
-        self.cells_settled += max(0, field.settled - before)
+        self.cells_settled += field.work - before
         if field.exhausted:
             self._search = field
             self.pending = True
