@@ -246,7 +246,7 @@ def test_the_seen_map_way_is_moved_on_not_searched_anew():
                 margin = Tuning().min_wall_offset
                 fresh = _near_cells(60.0, 32.0, reach, field.seen_grid.clr, _PAD, margin, h,
                                     view.kernel, 0.0)  # fmt: skip
-                for a, b in zip(field.seen_seeds, fresh, strict=True):
+                for a, b in zip(field.seeds, fresh, strict=True):
                     assert np.array_equal(a, b)
         runs[name] = (seen.cells_settled, np.array(lengths))
     assert uses_focused_search(next(_walled_views()), Tuning())

@@ -13,6 +13,7 @@ grid's pool (:mod:`apf_mujoco.planning.search_arrays`).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -30,6 +31,9 @@ from apf_mujoco.planning.search_update import (
     reverse_moves,
 )
 from apf_mujoco.planning.world import WorldView
+
+if TYPE_CHECKING:
+    from apf_mujoco.planning.seen_grid import SeenGrid
 
 #: Width (m) of the distance bands of an A*-order search's settled cells.
 _BAND = 1.0
@@ -81,6 +85,7 @@ class GeodesicField:
         self._W = W = clearance.shape[1]
         self.shape = (clearance.shape[0] - 2 * _PAD, W - 2 * _PAD)
         self._tables = _move_tables(W, h, _MOVES)
+        self._reverse = reverse_moves(self._tables[0])
         self._seeds = self._padded(seeds)
         self._seed_dist = np.asarray(seed_dist, dtype=np.float64)
         self.corridor: Corridor | None = None
@@ -106,9 +111,7 @@ class GeodesicField:
         self.work = 0
         #: A seen map's grid this search moves on with
         #: (:func:`~apf_mujoco.planning.geodesic_way.field_on`; else ``None``).
-        self.seen_grid: object | None = None
-        #: Its cells that see the goal and their distances, as last found there.
-        self.seen_seeds: tuple[np.ndarray, np.ndarray] = (seeds, seed_dist)
+        self.seen_grid: SeenGrid | None = None
 
     def _arrays(self) -> _Scratch:
         """The per-cell arrays of this search, from the grid's pool; taken back
@@ -226,14 +229,14 @@ class GeodesicField:
             front = _rewind_bands(
                 self._clr_flat, self.margin, self._D0, self._cost, s.dist, s.nxt, s.done,
                 s.mark, s.stamp, self._band_head, s.band_next, _BAND, self._hv[: self._state[0]],
-                m, self._seeds, self._seed_dist, delta, via1, via2, length, reverse_moves(delta),
+                m, self._seeds, self._seed_dist, delta, via1, via2, length, self._reverse,
             )  # fmt: skip
             self._requeue(front)
             return
         touched, front = _rewind(
             self._clr_flat, self.margin, self._D0, self._cost, s.dist, s.nxt, s.done, s.mark,
             s.stamp, self._touched(), m, self._seeds, self._seed_dist, delta, via1, via2,
-            length, reverse_moves(delta),
+            length, self._reverse,
         )  # fmt: skip
         self._queue(touched, front)
 
@@ -287,9 +290,10 @@ class GeodesicField:
         return (self.h, self.margin, self._D0, self._cost)
 
     @property
-    def grid_shape(self) -> tuple[int, ...]:
-        """The shape of the padded clearance grid searched."""
-        return self._clr.shape
+    def seeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The cells that see the goal (numbered as :meth:`centres` takes them) and
+        their distances: what the search starts from."""
+        return self._unpadded(self._seeds), self._seed_dist
 
     @property
     def clearance(self) -> np.ndarray:

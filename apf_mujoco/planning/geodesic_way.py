@@ -169,7 +169,6 @@ def field_on(
         and field.focused == uses_focused_search(view, tuning)
         and bool(np.array_equal(field.goal, g))
         and grid.fits(k.boxes, k.circles, (k.width, k.height), k.radius)
-        and grid.clr.shape == field.grid_shape
     )
     if not same:
         return _new_seen_field(view, g, params, tuning)
@@ -179,7 +178,7 @@ def field_on(
     # the cells that see the goal: as before where no point changed near it (what
     # sets the clearances of the cells within reach, and of the segments to them)
     if grid.unchanged_near(float(g[0]), float(g[1]), reach + params.D0 + k.radius + h):
-        seeds, seed_d = field.seen_seeds
+        seeds, seed_d = field.seeds
     else:
         seeds, seed_d = _near_cells(
             float(g[0]), float(g[1]), reach, grid.clr, _PAD, margin, h, k, 0.0
@@ -187,7 +186,6 @@ def field_on(
     if not len(seeds):
         return None
     field.rebase_cells(grid.clr, cells, was, seeds, seed_d)
-    field.seen_seeds = (seeds, seed_d)
     return field
 
 
@@ -196,11 +194,13 @@ def _new_seen_field(
 ) -> GeodesicField | None:
     """A new field of ``g`` on ``view`` that :func:`field_on` can move on: its
     grid is a :class:`~apf_mujoco.planning.seen_grid.SeenGrid` of its own."""
+    if uses_corridor(view, tuning):  # no sensed points: a known map's field
+        return _new_field(view, g, params, tuning)
     h, _, _ = _grid_shape(view, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
     clr, seeds, seed_d = _seeds(view, g, h, params.D0, margin)
-    if not len(seeds) or uses_corridor(view, tuning):
-        return _new_field(view, g, params, tuning)
+    if not len(seeds):
+        return None
     k = view.kernel
     grid = SeenGrid(clr, k.points, k.boxes, k.circles, (k.width, k.height), k.radius, h,
                     params.D0, _PAD)  # fmt: skip
@@ -209,7 +209,6 @@ def _new_seen_field(
         _pool(clr.size), focused=uses_focused_search(view, tuning),
     )  # fmt: skip
     field.seen_grid = grid
-    field.seen_seeds = (seeds, seed_d)
     return field
 
 

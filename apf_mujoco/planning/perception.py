@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from apf_mujoco.planning.spatial_index import _csr
+
 
 def ring_directions(n: int, yaw: float = 0.0) -> np.ndarray:
     """Unit directions (n, 2) of ``n`` rays evenly spread over 360 degrees from ``yaw``
@@ -445,16 +447,7 @@ def _grid_components(pts, link):
     cols = cx.max() + 3
     dense = cols * span <= max(8 * n, 1 << 20)
     if dense:  # the points of each cell by a counting sort, looked up directly
-        first = np.zeros(cols * span + 1, dtype=np.int64)
-        for p in range(n):
-            first[key[p] + 1] += 1
-        for c in range(cols * span):
-            first[c + 1] += first[c]
-        order = np.empty(n, dtype=np.int64)
-        fill = first[:-1].copy()
-        for p in range(n):
-            order[fill[key[p]]] = p
-            fill[key[p]] += 1
+        first, order = _csr(cy + 1, cy + 1, cx + 1, cx + 1, span, cols)
         sk = key[:0]
     else:  # a sparse spread: sorted keys, searched
         order = np.argsort(key, kind="mergesort")

@@ -23,7 +23,9 @@ import math
 import numpy as np
 from numba import njit
 
+from apf_mujoco.planning.binary_heap import grown
 from apf_mujoco.planning.geodesic_grid import _clearance_grid
+from apf_mujoco.planning.spatial_index import _csr
 
 __all__ = ["SeenGrid", "reserve_grid", "static_clearances"]
 
@@ -33,21 +35,12 @@ def _tile_index(pts, tile, ntx, nty):
     """The points of each tile, CSR by a counting sort: ``start`` (ntx * nty + 1)
     and ``order`` (point indices, ascending within a tile)."""
     n = pts.shape[0]
-    key = np.empty(n, dtype=np.int64)
-    start = np.zeros(ntx * nty + 1, dtype=np.int64)
+    ti = np.empty(n, dtype=np.int64)
+    tj = np.empty(n, dtype=np.int64)
     for p in range(n):
-        ti = min(max(math.floor(pts[p, 0] / tile), 0), ntx - 1)
-        tj = min(max(math.floor(pts[p, 1] / tile), 0), nty - 1)
-        key[p] = tj * ntx + ti
-        start[key[p] + 1] += 1
-    for c in range(ntx * nty):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
-    for p in range(n):
-        order[fill[key[p]]] = p
-        fill[key[p]] += 1
-    return start, order
+        ti[p] = min(max(math.floor(pts[p, 0] / tile), 0), ntx - 1)
+        tj[p] = min(max(math.floor(pts[p, 1] / tile), 0), nty - 1)
+    return _csr(ti, ti, tj, tj, ntx, nty)
 
 
 @njit(cache=True)
@@ -100,9 +93,8 @@ def _patch(clr, static, pts, start, order, dirty, tile, ntx, nty, h, r, cap, pad
     Hp, Wp = clr.shape
     nx, ny = Wp - 2 * pad, Hp - 2 * pad
     e = cap + r + h  # a point changes the cells of its box [c - e, c + e]
-    cap_out = 1024
-    changed = np.empty(cap_out, dtype=np.int64)
-    was = np.empty(cap_out)
+    changed = np.empty(1024, dtype=np.int64)
+    was = np.empty(1024)
     n_changed = 0
     for t in range(ntx * nty):
         if not dirty[t]:
@@ -139,14 +131,8 @@ def _patch(clr, static, pts, start, order, dirty, tile, ntx, nty, h, r, cap, pad
             for i in range(i0, i1 + 1):
                 v = buf[j - j0, i - i0]
                 if v != clr[j + pad, i + pad]:
-                    if n_changed == cap_out:
-                        cap_out *= 2
-                        more = np.empty(cap_out, dtype=np.int64)
-                        more[:n_changed] = changed[:n_changed]
-                        changed = more
-                        before = np.empty(cap_out)
-                        before[:n_changed] = was[:n_changed]
-                        was = before
+                    changed = grown(changed, n_changed)
+                    was = grown(was, n_changed)
                     changed[n_changed] = (j + pad) * Wp + i + pad
                     was[n_changed] = clr[j + pad, i + pad]
                     clr[j + pad, i + pad] = v
