@@ -8,7 +8,8 @@ bad output path, format or size fails at once with one message:
   (:data:`PLOT_FORMATS`, :data:`VIDEO_FORMATS`, :data:`JSON_FORMATS`);
 * :func:`check_frame_size` and :func:`check_fps` -- video settings within
   :data:`VIDEO_SIDE` and :data:`VIDEO_FPS`;
-* :func:`check_writable` -- a file can be created there;
+* :func:`check_writable` -- a file can be created there (a path ending in ``/``
+  names a folder and is refused);
 * :func:`check_distinct` -- no output is an input, nor another output;
 * :func:`safe_name` -- a case name made safe to put into a file name.
 
@@ -20,14 +21,22 @@ an output (:class:`OutputError`).
 Failures while writing (a full disk, say) are a :class:`WriteError` naming the
 output and the reason; the temporary file is removed and the old file kept.
 :func:`staged` defers every commit to its end, so a command writing several
-files writes all of them or none. :func:`signals_raise` turns SIGTERM, SIGHUP
-and SIGINT into :class:`Interrupted` (exit status ``128 + signal``), and every
-temporary file or folder still pending is removed (:func:`remove_temps`).
+files writes all of them or none. A file that replaces another keeps its
+permissions; a new one gets those the umask allows.
+
+:func:`signals_raise` turns SIGTERM, SIGHUP and SIGINT into :class:`Interrupted`
+(exit status ``128 + signal``), and every temporary file or folder still pending
+is removed (:func:`remove_temps`). The rule: a signal that arrives before the
+outputs are committed (:func:`mark_committed`) interrupts the command, whatever
+code runs when it arrives, and nothing is committed after it; one that arrives
+later is ignored -- the outputs are complete and the command ends with its own
+status.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import os
@@ -35,10 +44,13 @@ import re
 import shutil
 import signal
 import stat
+import sys
 import tempfile
 import threading
-from collections.abc import Iterable, Iterator, Mapping
+import types
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
+from typing import Any
 
 __all__ = [
     "JSON_FORMATS",
@@ -55,7 +67,10 @@ __all__ = [
     "check_fps",
     "check_frame_size",
     "check_writable",
+    "interruption_reported",
+    "mark_committed",
     "output_format",
+    "raise_if_interrupted",
     "register_temp",
     "remove_temps",
     "safe_name",
@@ -157,8 +172,89 @@ SIGNALS: tuple[int, ...] = tuple(
 )
 
 
+class _SignalState:
+    """What the :func:`signals_raise` blocks (shared by nested ones) know of their signal."""
+
+    def __init__(self) -> None:
+        self.depth = 0  # nesting of signals_raise blocks
+        self.defer = 0  # nesting of signals_deferred blocks
+        self.received: int | None = None  # the first signal of the outermost block
+        self.committed = False  # the outputs are in place (mark_committed)
+        self.handed = False  # an Interrupted left a block: its caller reports it
+
+    def pending(self) -> bool:
+        """A signal arrived before the commit and is not yet handed to a caller:
+        the command is to end as interrupted."""
+        return (
+            bool(self.depth) and self.received is not None and not (self.committed or self.handed)
+        )
+
+
+_SIGNAL = _SignalState()
+
+#: Modules whose Python functions compiled code calls back (numba's unpickling of
+#: constants): an exception raised there comes out of the compiled call as a
+#: ``SystemError`` (or is lost), so the handler lets the callback return first.
+_CALLBACK_MODULES = ("numba.core.serialize",)
+
+
+def _in_callback(frame: types.FrameType | None) -> bool:
+    """Whether ``frame`` runs (or is called by) one of :data:`_CALLBACK_MODULES`."""
+    while frame is not None:
+        name = frame.f_globals.get("__name__")
+        if isinstance(name, str) and name.startswith(_CALLBACK_MODULES):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def raise_if_interrupted() -> None:
+    """:class:`Interrupted` when a signal arrived (before the commit) in the current
+    :func:`signals_raise` block, even if the :class:`Interrupted` first raised for it
+    was lost on the way (swallowed by a library, turned into another error).
+
+    Called where work goes on (a frame added, an output opened or committed), never
+    in cleanup."""
+    if _SIGNAL.pending():
+        raise Interrupted(_SIGNAL.received)  # type: ignore[arg-type]
+
+
+def interruption_reported(status: int) -> None:
+    """A command returned ``status`` from a :func:`signals_raise` block: when that is
+    ``128 +`` the signal received, it has reported the interruption itself (its own
+    message), and the block's end does not raise it again."""
+    if _SIGNAL.pending() and status == 128 + _SIGNAL.received:  # type: ignore[operator]
+        _SIGNAL.handed = True
+
+
+def mark_committed() -> None:
+    """The command's outputs are in place: a signal from now on no longer interrupts it.
+
+    It is noted and ignored, and the command ends with its own exit status (its
+    outputs are complete). :func:`staged` (at the end of the outermost block) and
+    :class:`AtomicFile` (a file committed outside one, not inside a temporary
+    folder) call it; outside a :func:`signals_raise` block it does nothing."""
+    if _SIGNAL.depth:
+        _SIGNAL.committed = True
+
+
+def _interrupted_cause(err: BaseException) -> Interrupted | None:
+    """The :class:`Interrupted` that ``err`` is, or that caused it (``__cause__`` or
+    ``__context__``, e.g. a ``SystemError`` of compiled code), if any."""
+    seen: set[int] = set()
+    e: BaseException | None = err
+    while e is not None and id(e) not in seen:
+        if isinstance(e, Interrupted):
+            return e
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return None
+
+
 @contextlib.contextmanager
-def signals_raise(signums: tuple[int, ...] = SIGNALS) -> Iterator[None]:
+def signals_raise(
+    signums: tuple[int, ...] = SIGNALS, *, until_exit: bool = False
+) -> Iterator[None]:
     """Within the block, the first of ``signums`` raises :class:`Interrupted`.
 
     Every ``with`` and ``finally`` then cleans up as for any error (temporary
@@ -167,17 +263,37 @@ def signals_raise(signums: tuple[int, ...] = SIGNALS) -> Iterator[None]:
     :class:`Interrupted` also removes whatever temporary file is still pending.
     A signal ignored when the block starts (``nohup``) stays ignored. Outside
     the main thread this does nothing.
+
+    The rule: a signal that arrives before the outputs are committed
+    (:func:`mark_committed`) ends the block with :class:`Interrupted`, whatever
+    runs when it arrives -- Python code, compiled code (its callbacks are let
+    return first), a library that turns the exception into another error (any
+    error leaving the block then is the :class:`Interrupted`) or swallows it (it is
+    raised again at the next :func:`raise_if_interrupted`, commit or
+    :func:`signals_deferred`, at the latest when the block ends); no output is
+    committed after it. A signal after the commit is ignored: the block ends as
+    it would have. ``until_exit`` (the program's own ``main``): the signals stay
+    ignored after the block, until the process exits.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    state = _SIGNAL
+    outermost = state.depth == 0
+    if outermost:
+        state.received, state.committed, state.handed, state.defer = None, False, False, 0
     previous: dict[int, object] = {}
 
     def handler(signum: int, frame: object) -> None:
+        if state.received is None and _in_callback(frame):
+            _again_soon(signum, handler)  # once the callback has returned
+            return
         for s in previous:
             signal.signal(s, signal.SIG_IGN)
-        if _DEFER_DEPTH:  # inside signals_deferred(): raised when it ends
-            _DEFERRED.append(signum)
+        if state.received is not None:  # only the first one acts
+            return
+        state.received = signum
+        if state.committed or state.defer:  # ignored, or raised when the deferral ends
             return
         raise Interrupted(signum)
 
@@ -187,19 +303,64 @@ def signals_raise(signums: tuple[int, ...] = SIGNALS) -> Iterator[None]:
             continue
         previous[s] = current
         signal.signal(s, handler)
+    hook = sys.unraisablehook
+    if outermost:  # no report of what a signal breaks in a finaliser (see _unraisable)
+        sys.unraisablehook = functools.partial(_unraisable, hook)
+    state.depth += 1
     try:
         yield
-    except Interrupted:
+        raise_if_interrupted()  # one that was swallowed on the way
+    except BaseException as err:
+        cause = _interrupted_cause(err)
+        if cause is None and not state.pending():
+            raise
         remove_temps()
-        raise
+        state.handed = True  # the caller reports it (an outer block does not again)
+        if cause is err:
+            raise
+        # e.g. a SystemError out of compiled code, a ctypes.ArgumentError
+        raise Interrupted(cause.signum if cause else state.received) from err  # type: ignore[arg-type]
     finally:
+        state.depth -= 1
+        if outermost and not until_exit:
+            sys.unraisablehook = hook
+        if until_exit:
+            state.committed = True  # the outcome is decided: what is left is the exit
         for s, h in previous.items():
-            signal.signal(s, h if h is not None else signal.SIG_DFL)
+            keep = signal.SIG_IGN if until_exit else h if h is not None else signal.SIG_DFL
+            signal.signal(s, keep)
 
 
-#: Depth of :func:`signals_deferred` blocks, and the signal that arrived in one.
-_DEFER_DEPTH = 0
-_DEFERRED: list[int] = []
+#: Seconds after which a signal that arrived in a callback of compiled code comes again.
+_AGAIN_S = 0.002
+
+
+def _again_soon(signum: int, handler: Callable[[int, Any], None]) -> None:
+    """Send ``signum`` again in :data:`_AGAIN_S` (from a thread: a signal raised in
+    its own handler would run it again at once, inside), if ``handler`` still
+    handles it then."""
+
+    def again() -> None:
+        if signal.getsignal(signum) is handler:
+            signal.raise_signal(signum)
+
+    timer = threading.Timer(_AGAIN_S, again)
+    timer.daemon = True
+    timer.start()
+
+
+def _unraisable(hook: Callable[[Any], object], unraisable: Any) -> None:
+    """``sys.unraisablehook`` in a :func:`signals_raise` block (and, ``until_exit``,
+    until the process exits): an :class:`Interrupted` raised in a finaliser is not
+    reported (it is raised again, see there), nor, once a signal has arrived,
+    anything a finaliser then fails at -- the objects the interruption left half
+    made (``Exception ignored in: ... __del__``) -- the interruption's one line is
+    the report."""
+    if _SIGNAL.received is not None or isinstance(
+        getattr(unraisable, "exc_value", None), Interrupted
+    ):
+        return
+    hook(unraisable)
 
 
 @contextlib.contextmanager
@@ -210,17 +371,16 @@ def signals_deferred() -> Iterator[None]:
     must know of -- a temporary file and its registration, a child process and
     its handle -- so that :class:`Interrupted` cannot be raised between the two
     and leave the file or the process behind. (Blocking the signal itself would
-    not do: Python runs its handler at a later bytecode, possibly inside.)"""
-    global _DEFER_DEPTH
-    _DEFER_DEPTH += 1
+    not do: Python runs its handler at a later bytecode, possibly inside.)
+    The block's end raises :class:`Interrupted` when a signal arrived before the
+    commit (in it or earlier, lost on the way), so it is for work, never cleanup."""
+    _SIGNAL.defer += 1
     try:
         yield
     finally:
-        _DEFER_DEPTH -= 1
-        if _DEFER_DEPTH == 0 and _DEFERRED:
-            signum = _DEFERRED[0]
-            _DEFERRED.clear()
-            raise Interrupted(signum)
+        _SIGNAL.defer -= 1
+        if _SIGNAL.defer == 0:
+            raise_if_interrupted()
 
 
 _SAFE = re.compile(r"[^A-Za-z0-9._-]")
@@ -239,7 +399,9 @@ def _names(formats: Mapping[str, str]) -> str:
 
 
 def output_format(path: str | os.PathLike, formats: Mapping[str, str], what: str) -> str:
-    """The format ``path``'s extension names (case-insensitive), or :class:`OutputError`."""
+    """The format ``path``'s extension names (case-insensitive), or :class:`OutputError`
+    (also for a path that names a folder: ``r.json/``)."""
+    _refuse_folder_name(os.fsdecode(path), what)
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix in formats:
@@ -277,8 +439,10 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
     An empty path, and any :class:`OSError` while looking (a name too long, say),
     is an :class:`OutputError` naming ``what`` and the reason.
     """
-    if not os.fspath(path):
+    text = os.fsdecode(path)
+    if not text:
         raise OutputError(f"{what}: empty path")
+    _refuse_folder_name(text, what)
     p = Path(path)
     try:
         _check_writable(p, what)
@@ -289,6 +453,25 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
             raise
         raise OutputError(f"{what} path {str(p)!r}: not a valid file name ({e})") from None
     return p
+
+
+def _refuse_folder_name(text: str, what: str) -> None:
+    ending = _folder_ending(text)
+    if ending:
+        raise OutputError(
+            f"{what} path {text!r} ends in {ending!r}, so it names a folder; give a file name"
+        )
+
+
+def _folder_ending(text: str) -> str:
+    """How ``text`` ends when that makes it a folder's name: ``/``, ``/.`` or ``/..``
+    (pathlib drops a trailing ``/`` or ``/.``, and so would write a file); else
+    ``""``. (A bare ``.`` or ``..`` is the folder itself, refused as one.)"""
+    flat = text.replace(os.altsep, os.sep) if os.altsep else text
+    if flat.endswith(os.sep):
+        return text[-1]
+    head, sep, last = flat.rpartition(os.sep)
+    return f"{text[len(head)]}{last}" if sep and last in (".", "..") else ""
 
 
 def _check_writable(p: Path, what: str) -> None:
@@ -419,28 +602,41 @@ class AtomicFile:
                 _rmdirs(made)
                 raise WriteError(what, p, _reason(e)) from None
             register_temp(tmp)
-        os.close(fd)
+            os.close(fd)
         self.path = p
         self.what = what
         self.target = target
         self.tmp = Path(tmp)
         self._made = made
         self.done = False
+        self.renamed = False
 
     def commit(self) -> Path:
-        """Rename the finished file onto ``path`` (at the end of a :func:`staged` block)."""
+        """Rename the finished file onto ``path`` (at the end of a :func:`staged` block).
+
+        Not after a signal (:class:`Interrupted` instead, the file discarded); a
+        file renamed into place (not inside a temporary folder) is the command's
+        output: :func:`mark_committed`."""
         if _STAGE is not None:
             if not self.done:
                 self.done = True
                 _STAGE.append(self)
             return self.path
-        return self._rename()
+        try:
+            with signals_deferred():  # renamed and marked before a signal can act
+                raise_if_interrupted()
+                self._rename()
+                if not _in_temp_folder(self.target):
+                    mark_committed()
+        except BaseException:
+            self.discard()
+            raise
+        return self.path
 
     def _rename(self) -> Path:
         try:
-            umask = os.umask(0)
-            os.umask(umask)
-            os.chmod(self.tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are for sharing
+            # mkstemp makes 0600: a new output gets the umask's mode, a replaced one its own
+            os.chmod(self.tmp, _mode_for(self.target))
             fd = os.open(self.tmp, os.O_RDONLY)
             try:
                 os.fsync(fd)  # a full disk may only show here
@@ -451,10 +647,13 @@ class AtomicFile:
             self.discard()
             raise WriteError(self.what, self.path, _reason(e)) from None
         forget_temp(self.tmp)
-        self.done = True
+        self.done = self.renamed = True
         return self.path
 
     def discard(self) -> None:
+        """Delete the temporary file (nothing once it has been renamed into place)."""
+        if self.renamed:
+            return
         self.tmp.unlink(missing_ok=True)
         forget_temp(self.tmp)
         _rmdirs(self._made)
@@ -477,6 +676,25 @@ def _temp_suffix(target: Path) -> str:
     return suffix if suffix and len(suffix) <= 16 else ".tmp"
 
 
+def _mode_for(target: Path) -> int:
+    """The permissions of a file written onto ``target``: those of the file it
+    replaces (read, write, execute bits), else what the umask leaves of 0666."""
+    try:
+        return stat.S_IMODE(os.stat(target).st_mode) & 0o777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
+def _in_temp_folder(path: Path) -> bool:
+    """Whether ``path`` lies in a temporary folder still pending (a folder output
+    being written, renamed into place whole later)."""
+    with _PENDING_LOCK:
+        folders = [_resolved(p) for p, folder in _PENDING.items() if folder]
+    return any(f in path.parents for f in folders)
+
+
 def _rmdirs(folders: list[Path]) -> None:
     """Remove the folders made for an output (deepest first), those still empty."""
     for d in folders:
@@ -492,26 +710,28 @@ def staged() -> Iterator[list[AtomicFile]]:
 
     A command that writes several outputs thus writes all of them or none: an
     error (or an :class:`Interrupted`) in the block discards every file written
-    so far, the old files are kept.
+    so far, the old files are kept. A signal that arrived in the block (even one
+    whose :class:`Interrupted` was lost) means no rename; the renames themselves
+    run before a signal can act, and the outermost block's end is the command's
+    commit (:func:`mark_committed`).
     """
     global _STAGE
     outer, _STAGE = _STAGE, []
     files = _STAGE
     try:
         yield files
+        _STAGE = outer
+        with signals_deferred():  # all renamed (and marked) before a signal can act
+            raise_if_interrupted()  # one that arrived in the block: nothing is renamed
+            for f in files:
+                f._rename()
+            if outer is None:
+                mark_committed()
     except BaseException:
         _STAGE = outer
         for f in reversed(files):
             f.discard()
         raise
-    _STAGE = outer
-    for i, f in enumerate(files):
-        try:
-            f._rename()
-        except BaseException:
-            for g in reversed(files[i + 1 :]):
-                g.discard()
-            raise
 
 
 @contextlib.contextmanager

@@ -6,6 +6,7 @@ a colliding path as a failure. Planner quality on the families is tested elsewhe
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -68,6 +69,8 @@ def test_family_shapes(worlds: dict) -> None:
     assert kinds["forest"] == {Cylinder}
     assert kinds["maze"] == kinds["rooms"] == kinds["grid"] == {Box}
     assert kinds["paper_like"] == {Box, Cylinder}
+    assert kinds["warehouse"] == kinds["cave"] == kinds["dense_grid"] == {Box}
+    assert kinds["city"] == {Box, Cylinder}  # buildings, kiosks and trees
     # the maze fills the world and its walls are thin; the forest keeps its gap
     walls = worlds["maze"].obstacles
     assert all(min(b.size) == pytest.approx(0.15) for b in walls)
@@ -94,6 +97,128 @@ def test_options_change_the_world() -> None:
     assert len(trees.obstacles) == 20
 
 
+# ------------------------------------------------------------ the families of issue 26
+
+
+def _free_parts(scn, offset: float = 0.0) -> int:
+    world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+    free = world.free_space(offset)
+    return 1 if free.geom_type == "Polygon" else len(free.geoms)
+
+
+@pytest.mark.parametrize("size", [SIZE, 50.0])
+def test_warehouse_aisles_and_cases(size: float, worlds: dict) -> None:
+    """Rows of shelves with aisles of 1-3 robot widths between them, cross aisles
+    between the shelf runs, the hall's walls; cases from one aisle to another."""
+    scn = worlds["warehouse"] if size == SIZE else family_scenario("warehouse", size=size, seed=3)
+    r = scn.robot.radius
+    lo, hi = expected_obstacles("warehouse", size)
+    assert lo <= len(scn.obstacles) <= hi
+    walls = [b for b in scn.obstacles if max(b.size) == pytest.approx(size)]
+    shelves = [b for b in scn.obstacles if max(b.size) < size]
+    assert len(walls) == 4 and all(min(b.size) == pytest.approx(0.3) for b in walls)
+    along = 0 if shelves[0].size[0] > shelves[0].size[1] else 1  # rows parallel to this axis
+    assert all(b.size[along] > b.size[1 - along] for b in shelves)
+    rows = sorted({round(b.center[1 - along], 9) for b in shelves})
+    depth = shelves[0].size[1 - along]
+    aisles = np.diff(rows) - depth
+    assert len(aisles) >= 5
+    assert aisles.min() >= 1.25 * 2 * r - 1e-9 and aisles.max() <= 3 * 2 * r + 1e-9, aisles
+    assert np.ptp(aisles) > 0.2 * r  # drawn per aisle
+    runs = sorted({round(b.center[along], 9) for b in shelves})
+    if size > SIZE:  # cross aisles of 4 robot widths between the runs of a row
+        ends = sorted(
+            (b.center[along] - b.size[along] / 2, b.center[along] + b.size[along] / 2)
+            for b in shelves
+            if round(b.center[1 - along], 9) == rows[0]
+        )
+        gaps = [b[0] - a[1] for a, b in itertools.pairwise(ends)]
+        assert len(runs) >= 3 and gaps == pytest.approx([8 * r] * len(gaps))
+    assert _free_parts(scn) == 1
+    mids = (np.array(rows[:-1]) + np.array(rows[1:])) / 2
+    for case in scn.cases:
+        for p in (case.start, case.goal):
+            assert np.abs(mids - p[1 - along]).min() < 1e-9  # on an aisle's centre line
+
+
+def test_city_streets_are_wide_enough(worlds: dict) -> None:
+    """Every street and alley leaves the robot ``margin`` to spare (free C-space
+    shrunk by it is one piece), at 20 m and at 100 m; the big city has blocks of
+    different sizes, split blocks, closed streets and kiosks."""
+    margin = fam.COMMON_OPTIONS["margin"]
+    big = family_scenario("city", size=100.0, seed=0, n_cases=1)
+    lo, hi = expected_obstacles("city", 100.0)
+    assert lo <= len(big.obstacles) <= hi
+    for scn in (worlds["city"], big):
+        assert _free_parts(scn, margin) == 1
+    boxes = [o for o in big.obstacles if isinstance(o, Box)]
+    kiosks = [o for o in big.obstacles if isinstance(o, Cylinder)]
+    assert 10 <= len(kiosks) < len(boxes)
+    widths = sorted({round(b.size[0], 6) for b in boxes})
+    assert widths[-1] > 2 * widths[0]  # blocks of different sizes, buildings of split ones
+    # two buildings face each other across a street (>= 3 m, street_width[0]) or
+    # an alley (3 robot widths), or they touch (a building across a closed street)
+    low = np.array([np.subtract(b.center, np.divide(b.size, 2)) for b in boxes])
+    high = np.array([np.add(b.center, np.divide(b.size, 2)) for b in boxes])
+    gap = np.maximum(low[:, None] - high[None], low[None] - high[:, None])  # per axis, > 0: apart
+    facing = (gap > 1e-9) & (gap[..., ::-1] < -1e-9)  # apart on one axis, overlapping on the other
+    widths = gap[facing]
+    alley = 6 * big.robot.radius
+    assert (np.abs(widths - alley) < 1e-9).any()
+    touching = (gap.max(axis=-1) <= 1e-9) & ~np.eye(len(boxes), dtype=bool)
+    assert touching.any()  # a closed street
+    assert widths[np.abs(widths - alley) > 1e-9].min() >= 3.0 - 1e-9
+
+
+def test_cave_is_one_cave() -> None:
+    """The 4-5 rule smooths the random fill, the smaller free regions are filled:
+    free C-space is one component; the cells are stretched to fill the world."""
+    from apf_mujoco.bench.families import cave
+
+    lone = np.zeros((5, 5), dtype=bool)
+    lone[2, 2] = True
+    assert not cave.smooth(lone)[2, 2]  # a lone wall falls
+    hole = ~lone
+    assert cave.smooth(hole)[2, 2] and cave.smooth(hole)[0, 0]  # a lone hole fills
+    two = np.ones((4, 7), dtype=bool)
+    two[1:3, 1:3] = False  # 4 cells
+    two[1, 4:6] = False  # 2 cells
+    kept = cave.largest_region(two)
+    assert kept[1, 4:6].all() and not kept[1:3, 1:3].any()
+    for size, seed in ((SIZE, 1), (50.0, 0)):
+        scn = family_scenario("cave", size=size, seed=seed, n_cases=2)
+        lo, hi = expected_obstacles("cave", size)
+        assert lo <= len(scn.obstacles) <= hi and _free_parts(scn) == 1
+        blocked = sum(b.size[0] * b.size[1] for b in scn.obstacles) / size**2
+        assert 0.25 < blocked < 0.8, blocked  # measured 0.36-0.78 at 20 m, 0.35-0.44 at 50
+        cell = min(min(b.size) for b in scn.obstacles)
+        assert cell >= 4 * scn.robot.radius and size / cell == pytest.approx(round(size / cell))
+
+
+def test_dense_grid_density_and_cells(worlds: dict) -> None:
+    """Cells a robot diameter (and an eighth) wide, blocked in the asked fraction
+    (+-3 % at 50 m); the cases connected although the free space falls apart."""
+    from apf_mujoco.bench.families import dense_grid
+    from apf_mujoco.bench.families.family import Common
+
+    common = Common(50.0, 0.2, 0.2, 0.5, 20, "known")
+    for density in (0.25, 0.2, 0.3):
+        boxes, _ = dense_grid.build(
+            np.random.default_rng(round(100 * density)), common, density=density
+        )
+        cell = min(min(b.size) for b in boxes)
+        assert cell == pytest.approx(2.25 * 0.2)
+        blocked = sum(b.size[0] * b.size[1] for b in boxes) / (int(50.0 // cell) * cell) ** 2
+        assert abs(blocked - density) <= 0.03, (density, blocked)
+        if density == 0.25:
+            lo, hi = expected_obstacles("dense_grid", 50.0)
+            assert lo <= len(boxes) <= hi
+    scn = worlds["dense_grid"]
+    assert _free_parts(scn) > 1  # pockets: the cases were placed in one component
+    world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+    assert all(world.connected(c.start, c.goal) for c in scn.cases)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "named"),
     [
@@ -112,6 +237,17 @@ def test_options_change_the_world() -> None:
         ({"family": "rooms", "movers": -1}, "movers"),
         ({"family": "rooms", "movers": 21}, "movers"),
         ({"family": "rooms", "movers": 1.5}, "movers"),
+        ({"family": "warehouse", "aisle_width": 0.4}, "aisle_width"),
+        ({"family": "warehouse", "aisle_width": (0.9, 0.6)}, "aisle_width"),
+        ({"family": "warehouse", "cross_aisle_width": 11.0}, "cross_aisle_width"),
+        ({"family": "warehouse", "size": 6.0, "shelf_length": 5.0}, "shelf_length"),
+        ({"family": "city", "street_width": (1.5, 2.0)}, "street_width"),
+        ({"family": "city", "alley_width": 0.5}, "alley_width"),
+        ({"family": "city", "size": 5.0}, "street_width"),
+        ({"family": "cave", "cell_size": 0.4}, "cell_size"),
+        ({"family": "cave", "fill": 0.8}, "fill"),
+        ({"family": "dense_grid", "density": 0.6}, "density"),
+        ({"family": "dense_grid", "size": 200.0}, "cell_size"),  # 32 000 boxes
     ],
 )
 def test_bad_arguments_are_named(kwargs: dict, named: str) -> None:
@@ -138,6 +274,9 @@ def test_command_lines(tmp_path, capsys) -> None:
     assert len(load_scenario(out2).obstacles) == 20
     assert fam.main(["--family", "forest", "--out", str(out2), "-o", "densty=5"]) == 2
     assert "densty" in capsys.readouterr().err
+    out3 = tmp_path / "cave.yaml"
+    assert fam.main(["--family", "cave", "--out", str(out3), "-o", "fill=0.4"]) == 0
+    assert load_scenario(out3).obstacles == family_scenario("cave", fill=0.4).obstacles
 
 
 # ------------------------------------------------------------------------- benchmark

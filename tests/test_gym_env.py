@@ -277,6 +277,19 @@ def test_bad_actions_and_calls_out_of_order_are_clear_errors():
         env.step(np.array([np.nan, 0.0]))
     with pytest.raises(ValueError, match=r"action: expected shape \(2,\)"):
         env.step(np.zeros(3))
+    # numbers only: NumPy would turn "0.5" into 0.5, and drop the imaginary part of 1j
+    for action, what in (
+        (["0.5", "0.5"], "strings"),
+        ("0.5", "strings"),
+        (np.array([0.5 + 1j, 0.0]), "complex numbers"),
+        ([1j, 0], "complex numbers"),
+        ([True, False], "booleans"),
+        ([None, 0.5], r"\[None, 0\.5\]"),
+    ):
+        with pytest.raises(ValueError, match=rf"action: expected two real numbers .*{what}"):
+            env.step(action)
+    obs, *_ = env.step([1, 0])  # whole numbers are numbers
+    assert np.isfinite(obs["achieved_goal"]).all()
 
 
 # --------------------------------------------------- rewards, ends of episodes

@@ -56,6 +56,10 @@ BOUNDS = {
     "grid": (1.10, 1.18),
     "forest": (1.08, 1.15),
     "paper_like": (1.06, 1.12),
+    "warehouse": (1.08, 1.12),  # measured 1.035 / 1.058
+    "city": (1.06, 1.10),  # 1.026 / 1.044
+    "cave": (1.06, 1.12),  # 1.000 / 1.000 (12 m caves are open)
+    "dense_grid": (1.10, 1.18),  # 1.064 / 1.131
 }
 
 
@@ -194,3 +198,43 @@ def test_rs_tolerance_connects_points_on_the_wall_at_exactly_d0():
     ours = regression_search(pts, world, rs_clearance(Params(), Tuning()))
     assert len(ours) == 2
     assert len(paper) > 10
+
+
+def _slot_world(tuning=None):
+    """A wall across a 20 m world with one slot 0.45 m wide: 0.05 m of C-space for
+    a 0.2 m robot, between the centres of the 0.1 m geodesic cells (5.15, 5.25)."""
+    data = {
+        "format": 1,
+        "name": "slot",
+        "world": {"size": [20.0, 20.0]},
+        "robot": {"radius": 0.2},
+        "obstacles": [
+            {"type": "box", "center": [2.5, 10.0], "size": [5.0, 0.2]},
+            {"type": "box", "center": [12.725, 10.0], "size": [14.55, 0.2]},
+        ],
+        "cases": [{"name": "c1", "start": [3.0, 5.0], "goal": [15.0, 15.0]}],
+    }
+    if tuning:
+        data["tuning"] = tuning
+    from apf_mujoco.planning.scenario import scenario_from_dict
+
+    return scenario_from_dict(data)
+
+
+def test_finer_grid_is_what_finds_a_passage_narrower_than_the_cells():
+    """The 0.1 m grid has no free cell in the slot; the free C-space does pass
+    there, so the way is searched again on a finer grid, and the plan goes through
+    the slot clear of both walls. Switched off, the escape is the paper's
+    wall-following, which laps the wall."""
+    on_scn = _slot_world()
+    case = on_scn.case("c1")
+    on = plan_case(on_scn, case, "improved-apf-rs")
+    assert on.success, on.reason
+    ok, why, clear = judge_path(on_scn, case.start, case.goal, on.path)
+    assert ok, why
+    assert 0.0 < clear <= 0.025 + 1e-9  # it went through the slot
+    best = visibility_shortest_path(WorldView.for_case(on_scn, case), case.start, case.goal)
+    assert on.path_length < 1.1 * best.length
+    off_scn = _slot_world({"without": ["finer_grid"]})
+    off = plan_case(off_scn, case, "improved-apf-rs")
+    assert not off.success and off.reason == "wall_lap"

@@ -223,6 +223,20 @@ def test_ros_origin_yaw_is_recorded_not_refused(tmp_path):
     assert "u cos(0.5) - v sin(0.5)" in res.header()
 
 
+def test_ros_yaml_reads_exponents_as_numbers_and_refuses_duplicate_keys(tmp_path, capsys):
+    """As ROS's yaml-cpp: ``5e-1`` and ``-1e1`` are numbers (YAML 1.1 would read them
+    as strings); a key given twice is an error naming it, not the last one silently."""
+    write_p5(tmp_path / "m.pgm", ROS_IMAGE)
+    grid = read_ros_map(ros_yaml(tmp_path, "m.pgm", resolution="5e-1", origin="[-1e1, 0, 0]"))
+    assert grid.cell_size == 0.5 and grid.origin == (-10.0, 0.0, 0.0)
+    yml = ros_yaml(tmp_path, "m.pgm")
+    yml.write_text(yml.read_text() + "resolution: 0.25\n")
+    with pytest.raises(MapImportError, match=r"map\.yaml: .*duplicate key 'resolution'"):
+        read_ros_map(yml)
+    code, _, err = run(["import-map", str(yml), "--out", str(tmp_path / "o.yaml")], capsys)
+    assert code == 2 and err.count("\n") == 1 and "duplicate key 'resolution'" in err
+
+
 # ----------------------------------------------------------------------- MovingAI
 
 
@@ -452,7 +466,7 @@ def bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], str]]:
     mai(
         "scen-number",
         MAZE,
-        "maze.scen: line 2: bucket, sizes and coordinates must be whole numbers",
+        "maze.scen: line 2: start_x must be a whole number, got 'a'",
         [scen_line(0, "a", 0, 8, 6)],
     )
     mai(
@@ -536,6 +550,23 @@ def test_read_scen_refuses_a_wrong_version(tmp_path):
     (tmp_path / "s.scen").write_text("version 2\n")
     with pytest.raises(MapImportError, match=r"s\.scen: line 1: expected 'version 1'"):
         read_scen(tmp_path / "s.scen")
+
+
+@pytest.mark.parametrize("length", ["1e308", "1e3", "inf", "nan", "-1", "fast"])
+def test_scen_optimal_length_out_of_range_is_one_error_naming_line_and_field(
+    tmp_path, capsys, length
+):
+    """An optimal length no path on the map can have (1e308 once overflowed the time
+    limit's ceil), or one that is no finite number >= 0, names the file, line, field."""
+    mp, sc = write_movingai(tmp_path)
+    sc.write_text(f"version 1\n{scen_line(0, 0, 0, 8, 6)}\n{scen_line(0, 0, 0, 8, 6, length)}\n")
+    with pytest.raises(MapImportError, match=r"maze\.scen: line 3: optimal_length"):
+        import_map(mp, scen=sc)
+    code, _, err = run(
+        ["import-map", str(mp), "--scen", str(sc), "--out", str(tmp_path / "o.yaml")], capsys
+    )
+    assert code == 2 and err.count("\n") == 1 and "line 3: optimal_length" in err, err
+    assert not (tmp_path / "o.yaml").exists()
 
 
 @pytest.mark.parametrize("seed", range(4))

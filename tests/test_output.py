@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 
 import pytest
 
@@ -94,6 +95,28 @@ def test_check_writable_refuses_special_files(tmp_path):
     (tmp_path / "file").write_text("")
     with pytest.raises(OutputError, match="is not a directory"):
         check_writable(tmp_path / "file" / "r.json", "--json")
+
+
+def test_a_path_naming_a_folder_is_refused(tmp_path):
+    for path in ("r.json/", "r.json/.", "new/r.json/..", "./", "../"):
+        with pytest.raises(OutputError, match="names a folder; give a file name"):
+            check_writable(f"{tmp_path}/{path}" if "r.json" in path else path, "--json")
+    check_writable(tmp_path / "r.json", "--json")  # the same name without the slash
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_replaced_file_keeps_its_mode(tmp_path):
+    out = tmp_path / "r.json"
+    out.write_text("old")
+    out.chmod(0o604)
+    write_json(out, [1])
+    assert out.read_text().startswith("[") and stat.S_IMODE(out.stat().st_mode) == 0o604
+    umask = os.umask(0o077)
+    try:
+        write_json(tmp_path / "new.json", [1])
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE((tmp_path / "new.json").stat().st_mode) == 0o600
 
 
 def test_writes_go_through_a_symlink_and_keep_it(tmp_path):

@@ -13,6 +13,7 @@ import json
 import os
 import re
 import shutil
+import stat
 from collections.abc import Callable
 from pathlib import Path
 
@@ -225,6 +226,49 @@ def test_fifos_devices_and_folders_are_refused(work, capsys, no_work):
     ]:
         _fails(["plan", "same.yaml", "--json", name], capsys, needle)
     assert _files(work) == before
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["plan", "same.yaml", "--json", "keep.json/"], "--json path 'keep.json/'"),
+        (["plan", "same.yaml", "--json", "keep.json/."], "--json path 'keep.json/.'"),
+        (["plan", "same.yaml", "--plot", "keep.png/"], "--plot path 'keep.png/'"),
+        (["run", "same.yaml", "--video", "keep.mp4/"], "--video path 'keep.mp4/'"),
+        (["generate", "keep.yaml/"], "scenario path 'keep.yaml/'"),
+        (["import-map", "grid.map", "--out", "keep.yaml/"], "--out path 'keep.yaml/'"),
+        (["sweep", "--out", "keep.jsonl/", "--sizes", "12", "--seeds", "0"], "'keep.jsonl/'"),
+    ],
+)
+def test_an_output_ending_in_a_slash_is_refused(argv, option, work, capsys, no_work):
+    """pathlib drops the slash: ``keep.json/`` was written as (and replaced) keep.json."""
+    (work / "grid.map").write_text("type octile\nheight 4\nwidth 4\nmap\n" + "....\n" * 4)
+    for name in ("keep.json", "keep.png", "keep.mp4", "keep.yaml", "keep.jsonl"):
+        (work / name).write_text("old")
+    before = _files(work)
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("error: ") and option in err and "names a folder" in err, err
+    assert _files(work) == before
+
+
+def test_a_replaced_output_keeps_its_permissions(work, capsys):
+    """An output written anew gets what the umask allows; one replaced keeps its mode
+    (a private 0600 file stayed private, not 0644)."""
+    keep = work / "keep.json"
+    keep.write_text("old")
+    keep.chmod(0o600)
+    argv = ["plan", "same.yaml", "--case", "vertex", "--json"]
+    assert cli.main([*argv, "keep.json"]) == 0
+    assert json.loads(keep.read_text())[0]["case"] == "vertex"
+    assert stat.S_IMODE(keep.stat().st_mode) == 0o600
+    umask = os.umask(0o027)
+    try:
+        assert cli.main([*argv, "new.json"]) == 0
+    finally:
+        os.umask(umask)
+    assert stat.S_IMODE((work / "new.json").stat().st_mode) == 0o640
 
 
 def test_a_symlink_output_is_written_through(work, capsys):

@@ -326,6 +326,31 @@ def test_bad_scenarios_folder_is_one_error_before_any_work(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
 
 
+def test_scenarios_dot_without_the_files_is_the_error_of_its_absolute_path(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``--scenarios .`` once named ``paper_like.yaml`` relative to nothing, which loaded
+    the packaged scenario instead (exit 0); now it is refused as its absolute path is."""
+    from apf_mujoco.bench.reproduce import command
+
+    def never(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the reproduction ran")
+
+    monkeypatch.setattr(command, "reproduce", never)
+    monkeypatch.chdir(tmp_path)
+    errors = []
+    for folder in (".", str(tmp_path)):
+        assert main(["--out", str(tmp_path / "out"), "--fast", "--scenarios", folder]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "paper_like.yaml and dynamic.yaml not found" in err, err
+        errors.append(err.replace(repr(folder), "FOLDER"))
+    assert errors[0] == errors[1]
+    (tmp_path / "paper_like.yaml").write_text(scenarios.path("paper_like").read_text())
+    assert main(["--out", str(tmp_path / "out"), "--scenarios", "."]) == 2
+    err = capsys.readouterr().err
+    assert "dynamic.yaml not found" in err and "paper_like.yaml" not in err.split("(")[0]
+
+
 # ------------------------------------------------------------------------ interrupts
 
 

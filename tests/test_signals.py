@@ -5,6 +5,10 @@ Each test runs the real CLI in a subprocess, waits until it has started writing
 documented outcome: exit status 128 + the signal number, one ``error:`` /
 ``interrupted`` line on stderr and no traceback, no temporary file left, no
 output replaced, and no child process (ffmpeg, pool workers) left running.
+
+Every wait is for an event (a file, a child process, the exit), with limits
+generous enough for a busy machine and a cold compile cache; none is a fixed
+sleep.
 """
 
 from __future__ import annotations
@@ -59,7 +63,11 @@ def _children(pid: int) -> set[int]:
     return out
 
 
-def _wait_for(proc: subprocess.Popen, ready, what: str, timeout: float = 60.0) -> set[int]:
+#: Seconds to wait for an event: a cold compile cache on a loaded machine takes minutes.
+LIMIT_S = 600.0
+
+
+def _wait_for(proc: subprocess.Popen, ready, what: str, timeout: float = LIMIT_S) -> set[int]:
     """Poll until ``ready()``; the process's children seen meanwhile."""
     seen: set[int] = set()
     end = time.monotonic() + timeout
@@ -75,7 +83,7 @@ def _wait_for(proc: subprocess.Popen, ready, what: str, timeout: float = 60.0) -
     return seen | _children(proc.pid)
 
 
-def _all_gone(pids: set[int], timeout: float = 10.0) -> bool:
+def _all_gone(pids: set[int], timeout: float = 120.0) -> bool:
     """Whether every process of ``pids`` has ended within ``timeout`` (a killed
     child may take a moment to go on a loaded machine)."""
     end = time.monotonic() + timeout
@@ -89,7 +97,7 @@ def _all_gone(pids: set[int], timeout: float = 10.0) -> bool:
 def _stop(proc: subprocess.Popen, signum: int) -> tuple[str, str]:
     proc.send_signal(signum)
     try:
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate(timeout=LIMIT_S)
     except subprocess.TimeoutExpired:
         proc.kill()
         raise
@@ -105,6 +113,7 @@ def test_run_video_interrupted_leaves_no_temp_file(signum, tmp_path):
     (tmp_path / "r.json").write_text("old")  # an old output: kept as it was
     args = ["-m", "apf_mujoco", "run", str(scenario_path("traps")), "--case", "u-trap"]
     args += ["--video", "v.mp4", "--json", "r.json", "--width", "64", "--height", "48"]
+    args += ["--no-progress"]  # a slow machine would print a progress line every few seconds
     proc = _start(args, tmp_path)
     found: set[int] = set()
 
@@ -170,5 +179,4 @@ def test_reproduce_interrupted_keeps_the_old_folder(signum, workers, when, tmp_p
     assert err.startswith(f"error: interrupted by {signal.Signals(signum).name}; res is left")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no temporary folder
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
-    time.sleep(0.5)  # terminated workers are reaped by init
     assert _all_gone(seen), "worker processes left running"

@@ -10,7 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apf_mujoco.planning.scenario import scenario_from_dict
+from apf_mujoco.planning.perception import simulate_scan
+from apf_mujoco.planning.scenario import Box, scenario_from_dict
+from apf_mujoco.sim.clearance_filter import (
+    _nearest_admissible,
+    between_rays_factor,
+    sensed_clearances,
+)
 from apf_mujoco.sim.controller import (
     PathTracker,
     approach_speed_limit,
@@ -168,6 +174,106 @@ def test_limit_approach_is_the_nearest_admissible_velocity():
         assert np.linalg.norm(x - v) <= np.linalg.norm(g[ok] - v, axis=1).min() + 1e-9
     v = np.array([0.3, -0.2])
     assert np.array_equal(limit_approach(v, np.array([[0.0, 1.0]]), np.array([0.5])), v)
+
+
+def _nearest_admissible_reference(v, normals, b):
+    """The plain-Python enumeration the vectorised filter replaced: every candidate
+    (0, the projections onto violated lines, the corners of two lines) one by one."""
+    slack = normals @ v - b
+    if len(b) == 0 or slack.min() >= 0.0:
+        return v
+    cands = [np.zeros(2)] if b.max() <= 0.0 else []
+    cands += [v - slack[i] * normals[i] for i in np.flatnonzero(slack < 0.0)]
+    for i in range(len(b)):
+        for j in range(i + 1, len(b)):
+            m = np.array([normals[i], normals[j]])
+            if abs(np.linalg.det(m)) > 1e-9:
+                cands.append(np.linalg.solve(m, np.array([b[i], b[j]])))
+    best, best_d = None, np.inf
+    for x in cands:
+        if np.all(normals @ x - b >= -1e-12) and float((x - v) @ (x - v)) < best_d:
+            best, best_d = x, float((x - v) @ (x - v))
+    return best
+
+
+def test_vectorised_filter_equals_the_plain_reference():
+    """The sensed filter's tens of constraints are solved at once; the answer is
+    the one-by-one enumeration's, infeasible cases included."""
+    rng = np.random.default_rng(11)
+    infeasible = 0
+    for _ in range(800):
+        k = int(rng.integers(0, 20))
+        ang = rng.uniform(0, 2 * np.pi, k)
+        normals = np.c_[np.cos(ang), np.sin(ang)]
+        b = rng.normal(-0.3, 0.4, k)
+        v = rng.normal(0.0, 1.0, 2)
+        want = _nearest_admissible_reference(v, normals, b)
+        got = _nearest_admissible(v, normals, b)
+        if want is None:
+            infeasible += 1
+            assert got is None
+        else:
+            np.testing.assert_allclose(got, want, atol=1e-9)
+    assert infeasible > 0  # both branches were met
+
+
+def test_between_rays_factor_bounds_the_corner_between_two_rays():
+    """A box corner whose tip falls between two of 72 rays is nearer than every hit;
+    the hits' distances cut by the factor never exceed the true distance."""
+    n = 72
+    f = between_rays_factor(2 * np.pi / n)
+    assert between_rays_factor(0.0) == 1.0 and 0.95 < f < 0.96
+    box = Box((0.0, 0.0), (1.0, 0.6))  # half sides 0.5 and 0.3
+    rng = np.random.default_rng(5)
+    missed = 0
+    for _ in range(1500):
+        ang, r = rng.uniform(0, 2 * np.pi), rng.uniform(0.25, 2.5)
+        o = np.array([0.5 + r * np.cos(ang), 0.3 + r * np.sin(ang)])
+        if abs(o[0]) <= 0.5 and abs(o[1]) <= 0.3:
+            continue
+        scan = simulate_scan(o, [box], 3.0, n, yaw=float(rng.uniform(0, 2 * np.pi)))
+        d = scan.distances[scan.hit]
+        true = float(np.hypot(*np.maximum(np.abs(o) - [0.5, 0.3], 0.0)))
+        missed += d.min() > true + 1e-6  # the nearest point fell between rays
+        assert d.min() * f <= true + 1e-9
+    assert missed > 300  # corners between rays were met: the factor matters
+
+
+def test_sensed_clearances_keep_the_nearest_per_sector():
+    p = np.array([0.0, 0.0])
+    pts = np.array([[0.3, 0.0], [0.35, 0.01], [-0.32, 0.0], [0.0, 2.0], [0.0, 0.25]])
+    gaps, normals = sensed_clearances(p, pts, 0.2)
+    np.testing.assert_allclose(np.sort(gaps), [0.05, 0.1, 0.12])  # 2 m away: out of reach
+    f = between_rays_factor(0.1)
+    cut, _ = sensed_clearances(p, pts, 0.2, ray_spacing=0.1)
+    np.testing.assert_allclose(np.sort(cut), np.sort([0.25, 0.3, 0.32]) * f - 0.2)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0)
+
+
+def test_limit_approach_never_asks_more_than_max_speed():
+    """An obstacle closing in fast (a negative limit of -1.5 m/s) asks the robot to
+    move away faster than it can: with ``max_speed`` the command keeps within it
+    and still obeys the static gaps, so the drive's per-axis clipping cannot bend
+    it into a wall (the case of a 40 m warehouse grid that touched a box corner)."""
+    normals = np.array([[0.766, 0.643], [0.174, 0.985], [0.259, -0.966], [0.174, 0.985]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    limits = np.array([0.64, 0.32, 0.17, -1.51])
+    v = np.array([1.0, 0.0])
+    free = limit_approach(v, normals, limits)
+    assert np.linalg.norm(free) > 2.0  # what the filter asked for before
+    x = limit_approach(v, normals, limits, max_speed=1.0)
+    assert np.linalg.norm(x) <= 1.0 + 1e-12
+    assert np.all(-normals[:3] @ x <= limits[:3] + 1e-9)
+    rng = np.random.default_rng(8)
+    for _ in range(500):
+        k = int(rng.integers(1, 6))
+        ang = rng.uniform(0, 2 * np.pi, k)
+        n = np.c_[np.cos(ang), np.sin(ang)]
+        lim = rng.uniform(-2.0, 0.6, k)
+        x = limit_approach(rng.uniform(-0.7, 0.7, 2), n, lim, max_speed=1.0)
+        assert np.linalg.norm(x) <= 1.0 + 1e-12
+        static = lim >= 0.0
+        assert np.all(-n[static] @ x <= lim[static] + 1e-9)  # never into a wall
 
 
 def test_limit_approach_with_obstacles_coming_closer():

@@ -207,3 +207,93 @@ def test_a_real_overlap_is_still_a_collision():
     scene.data.qpos[0] = 0.199 - 5.0  # 1 mm into the west wall (qpos is relative to the start)
     mujoco.mj_forward(scene.model, scene.data)
     assert scene.in_collision() and ("robot/disc", "wall_west") in scene.robot_contacts()
+
+
+# ------------------------------------------------ unknown worlds: corners between rays
+
+
+def _warehouse_grid(size: float, seed: int):
+    """A warehouse as an occupancy grid of 0.5 m cells (what an imported map gives):
+    shelves 1-2 cells deep and 4-15 long in rows, aisles of 1-3 cells (1.25-3.75
+    robot widths for the 0.2 m robot), 2 % loose cells as clutter, a wall round it;
+    unknown knowledge. Every box corner is a corner the 72 rays can fall either
+    side of. Two cases by :func:`place_cases`; ``None`` if there are none."""
+    from apf_mujoco.bench.families.family import CANDIDATES, Common, random_points
+    from apf_mujoco.bench.families.solvable_cases import place_cases
+    from apf_mujoco.bench.world_generation import scenario_data
+    from apf_mujoco.planning.occupancy import cells_to_boxes
+
+    rng = np.random.default_rng(seed)
+    cell, r = 0.5, 0.2
+    n = int(size // cell)
+    occ = np.zeros((n, n), bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    y = 2
+    while y < n - 3:
+        depth, x = int(rng.integers(1, 3)), 2
+        while x < n - 3:
+            length = int(rng.integers(4, 16))
+            occ[x : min(x + length, n - 2), y : y + depth] = True
+            x += length + int(rng.integers(1, 4))
+        y += depth + int(rng.integers(1, 4))
+    occ |= rng.random((n, n)) < 0.02
+    boxes = list(cells_to_boxes(occ, cell, origin=(0.0, 0.0)))
+    common = Common(size, r, margin=0.05, separation=0.5, max_tries=1, knowledge="unknown")
+    world = WorldView.from_shapes((size, size), r, boxes)
+    cases = place_cases(rng, world, random_points(rng, size, r, CANDIDATES), common, 2)
+    assert cases is not None
+    name = f"warehouse-grid-{size:g}m-seed{seed}"
+    data = scenario_data(name, (size, size), r, boxes, cases, "unknown", ())
+    return scenario_from_dict(data, source="<warehouse grid>")
+
+
+def _without(scn, *mechanisms: str):
+    from dataclasses import replace
+
+    return replace(scn, tuning=replace(scn.tuning, without=frozenset(mechanisms)))
+
+
+def _city(size: float, seed: int):
+    from apf_mujoco.bench.families import family_scenario
+
+    return family_scenario("city", size=size, seed=seed, n_cases=2, knowledge="unknown")
+
+
+#: Unknown worlds with box corners the rays fall either side of: (world, case,
+#: least clearance (m) measured). The 14 m warehouse grids of seeds 7 and 9 came
+#: within 0.8 mm of a corner, and into contact, while the velocity commands kept
+#: off the current hits alone (:func:`test_seen_clearance_is_what_keeps_off_the_corners`).
+SENSED_CORNER_CASES = {
+    "warehouse-grid-14m-seed9-c2": (lambda: _warehouse_grid(14.0, 9), "c2", 0.019),
+    "warehouse-grid-14m-seed7-c2": (lambda: _warehouse_grid(14.0, 7), "c2", 0.032),
+    "city-40m-seed1-c2": (lambda: _city(40.0, 1), "c2", 0.19),
+}
+
+
+@cache
+def _sensed_corner_run(name: str) -> EpisodeResult:
+    make, case, _ = SENSED_CORNER_CASES[name]
+    scn = make()
+    return run_episode(scn, scn.case(case))
+
+
+@pytest.mark.parametrize("name", SENSED_CORNER_CASES)
+def test_unknown_worlds_with_corners_between_rays_are_driven_without_contact(name):
+    """Driven in MuJoCo with rangefinders only (72 rays of 3 m), contacts checked
+    every physics step: the goal is reached with no contact, and the least
+    clearance keeps the 5 mm the velocity commands hold off every sensed point."""
+    ep = _sensed_corner_run(name)
+    assert ep.success and not ep.collided, (ep.reason, ep.min_clearance)
+    assert ep.min_clearance >= 0.005
+
+
+def test_seen_clearance_is_what_keeps_off_the_corners():
+    """The 14 m warehouse grid of seed 9, case c2: with the velocity commands held
+    off only the current hits (``seen_clearance`` off), a box corner between two
+    rays is touched; with it, the robot reaches the goal and keeps 5 mm and more."""
+    scn = _warehouse_grid(14.0, 9)
+    case = scn.case("c2")
+    off = run_episode(_without(scn, "seen_clearance"), case)
+    assert off.collided or off.min_clearance < 0.002, off.min_clearance
+    on = _sensed_corner_run("warehouse-grid-14m-seed9-c2")
+    assert on.success and not on.collided and on.min_clearance >= 0.005

@@ -96,9 +96,10 @@ def test_shards_are_balanced_and_stable_when_the_grid_grows():
         for i in range(4)
     ]
     parts = [set(c.worlds()) for c in shards]
-    assert sum(map(len, parts)) == len(set().union(*parts)) == len(small.grid()) == 400
+    total = 40 * 2 * len(small.families)  # seeds x planners x families
+    assert sum(map(len, parts)) == len(set().union(*parts)) == len(small.grid()) == total
     for part in parts:
-        assert 70 <= len(part) <= 130  # about a quarter each
+        assert 0.7 * total / 4 <= len(part) <= 1.3 * total / 4  # about a quarter each
         assert {k.family for k in part} == set(small.families)
     more = SweepConfig(seeds=(0, 80), planners=("apf", "improved-apf-rs"), shard=(1, 4))
     assert parts[1] <= set(more.worlds())  # more seeds: no world changes its shard
@@ -382,14 +383,13 @@ def test_ctrl_c_keeps_complete_lines_and_ends_the_pool(reference, tmp_path):
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and not (out.exists() and out.stat().st_size):
-            assert proc.poll() is None, proc.communicate()
-            time.sleep(0.1)
+        # events, not clocks: the first line (the workers may first compile the
+        # kernels, for minutes on a loaded machine), then the end
+        _wait_until(lambda: out.exists() and out.stat().st_size, proc, "no line written")
         workers = _children(proc.pid)
         assert workers, "the pool has no workers"
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=SIGNAL_LIMIT_S)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -398,8 +398,22 @@ def test_ctrl_c_keeps_complete_lines_and_ends_the_pool(reference, tmp_path):
     assert text.count("\n") == 1 and "interrupted" in text and "resume" in text, text
     rows = _lines(out)  # every line complete
     assert 1 <= len(rows) < 1000 and len({key_of(r) for r in rows}) == len(rows)
-    time.sleep(0.5)
-    assert not [p for p in workers if alive(p)], "pool workers left running"
+    _wait_until(lambda: not any(alive(p) for p in workers), None, "pool workers left running")
+
+
+#: Seconds the signal tests wait for an event (generous: a busy machine, a cold cache).
+SIGNAL_LIMIT_S = 600.0
+
+
+def _wait_until(ready, proc: subprocess.Popen | None, failure: str) -> None:
+    """Poll until ``ready()``; fail with ``failure`` after :data:`SIGNAL_LIMIT_S`
+    or when ``proc`` ends first."""
+    deadline = time.monotonic() + SIGNAL_LIMIT_S
+    while not ready():
+        if proc is not None and proc.poll() is not None:
+            pytest.fail(f"{failure}: the sweep ended first: {proc.communicate()}")
+        assert time.monotonic() < deadline, f"{failure} after {SIGNAL_LIMIT_S} s"
+        time.sleep(0.05)
 
 
 def test_movers_are_driven_and_recorded(tmp_path):

@@ -50,6 +50,7 @@ from apf_mujoco.output import OutputError, check_writable
 from apf_mujoco.planning.scenario import (
     KNOWLEDGE_LEVELS,
     MAX_CASES,
+    MAX_OBSTACLES,
     Box,
     Obstacle,
     Scenario,
@@ -91,6 +92,10 @@ def _count_range(n_obstacles: int | tuple[int, int]) -> tuple[int, int]:
             ) from None
     if lo < 0 or hi < lo:
         raise GenerationError(f"n_obstacles must satisfy 0 <= lo <= hi, got ({lo}, {hi})")
+    if hi > MAX_OBSTACLES:
+        raise GenerationError(
+            f"n_obstacles: at most {MAX_OBSTACLES} (the most a scenario file may hold), got {hi}"
+        )
     return lo, hi
 
 
@@ -298,22 +303,28 @@ def scenarios(**kw: Any) -> SearchStrategy[Scenario]:
 
 
 def _obstacle_count(text: str) -> int | tuple[int, int]:
-    """``K`` or ``LO-HI``."""
+    """``K`` or ``LO-HI``, at most MAX_OBSTACLES (the most a scenario file may hold)."""
     try:
         if "-" in text.strip()[1:]:
             lo, hi = text.split("-", 1)
             lo_i, hi_i = int(lo), int(hi)
             if lo_i < 0 or hi_i < lo_i:
                 raise ValueError
-            return (lo_i, hi_i)
-        k = int(text)
-        if k < 0:
-            raise ValueError
-        return k
+            count: int | tuple[int, int] = (lo_i, hi_i)
+        else:
+            count = hi_i = int(text)
+            if hi_i < 0:
+                raise ValueError
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected a count K >= 0 or a range LO-HI, got {text!r}"
         ) from None
+    if hi_i > MAX_OBSTACLES:
+        raise argparse.ArgumentTypeError(
+            f"at most {MAX_OBSTACLES} obstacles (the most a scenario file may hold), "
+            f"got {text.strip()[:40]!r}"
+        )
+    return count
 
 
 def _case_count(text: str) -> int:
@@ -339,7 +350,9 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
         type=_obstacle_count,
         default="5-40",  # a string default goes through ``type`` too: (5, 40)
         metavar="K|LO-HI",
-        help="number of obstacles, or an inclusive range to draw it from",
+        help=f"number of obstacles, or an inclusive range to draw it from; at most "
+        f"{MAX_OBSTACLES} (the most a scenario file holds; a world of that many takes about "
+        "a second a try)",
     )
     ap.add_argument(
         "--cases",

@@ -3,7 +3,8 @@
 Exit codes (SCENARIO.md): 0 when every selected case succeeded, 1 when any
 failed to reach its goal, 2 for bad input or usage or an output that could not
 be written (one clear message on stderr, never a traceback), 128 + the signal
-number when stopped by SIGINT (130), SIGTERM (143) or SIGHUP (129).
+number when stopped by SIGINT (130), SIGTERM (143) or SIGHUP (129) before its
+outputs were committed (a signal after that is ignored; see :func:`main`).
 
 Every check of the command line -- output formats (by extension), video size
 and frame rate, missing extras, the planner against every selected case,
@@ -27,33 +28,16 @@ before any work in :mod:`~apf_mujoco.cli.checks`, the results table, the
 
 from __future__ import annotations
 
-import argparse
+import importlib
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 from apf_mujoco import __version__
-from apf_mujoco.cli.import_map import add_import_map_command, cmd_import_map
-from apf_mujoco.cli.parsing import (
-    EPILOG,
-    EXIT_FAILED,
-    EXIT_OK,
-    EXIT_USAGE,
-    JSON_HELP,
-    PLANNER_HELP,
-    RULES_HELP,
-    WITHOUT_HELP,
-    HelpFormatter,
-    UsageError,
-    _one_line,
-    _Parser,
-)
-from apf_mujoco.cli.plan import add_plan_command, cmd_plan, plan_results
-from apf_mujoco.cli.results import PLAN_COLUMNS, RUN_COLUMNS, print_table
-from apf_mujoco.cli.run import CAMERAS, add_run_command, cmd_run, drive_cases
-from apf_mujoco.extras import MissingExtraError
-from apf_mujoco.output import Interrupted, OutputError, remove_temps, signals_raise
-from apf_mujoco.planning.planners import PlannerError
-from apf_mujoco.planning.scenario import ScenarioError, load_scenario
+from apf_mujoco.output import Interrupted, interruption_reported, remove_temps, signals_raise
+
+if TYPE_CHECKING:
+    import argparse
 
 __all__ = [
     "CAMERAS",
@@ -81,6 +65,36 @@ __all__ = [
     "print_table",
 ]
 
+#: The names this package re-exports -> the module defining them. They are loaded
+#: on first use: importing the package (the ``apf-mujoco`` entry point) loads
+#: neither numpy nor the planner, so that :func:`main` handles the signals (a
+#: Ctrl-C while the rest loads) before the slow imports start.
+_EXPORTS = {
+    "apf_mujoco.cli.import_map": ("add_import_map_command", "cmd_import_map"),
+    "apf_mujoco.cli.parsing": (
+        "EPILOG", "EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "JSON_HELP", "PLANNER_HELP",
+        "RULES_HELP", "WITHOUT_HELP", "HelpFormatter", "UsageError", "_one_line", "_Parser",
+    ),
+    "apf_mujoco.cli.plan": ("add_plan_command", "cmd_plan", "plan_results"),
+    "apf_mujoco.cli.results": ("PLAN_COLUMNS", "RUN_COLUMNS", "print_table"),
+    "apf_mujoco.cli.run": ("CAMERAS", "add_run_command", "cmd_run", "drive_cases"),
+    "apf_mujoco.planning.scenario": ("load_scenario",),
+}  # fmt: skip
+_LAZY = {name: module for module, names in _EXPORTS.items() for name in names}
+#: The sub-modules, loaded on first use as well (``apf_mujoco.cli.plan``).
+_SUBMODULES = ("checks", "import_map", "parsing", "plan", "results", "run")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 #: Sub-commands handled by another module's ``main(argv)``.
 DELEGATED = {
     "reproduce": (
@@ -95,6 +109,12 @@ DELEGATED = {
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The parser of every command (those of :data:`DELEGATED` parse their own)."""
+    from apf_mujoco.cli.import_map import add_import_map_command
+    from apf_mujoco.cli.parsing import EPILOG, HelpFormatter, _Parser
+    from apf_mujoco.cli.plan import add_plan_command
+    from apf_mujoco.cli.run import add_run_command
+
     p = _Parser(
         prog="apf-mujoco",
         description=__doc__.splitlines()[0].replace("``", ""),
@@ -129,14 +149,31 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _render_error() -> type[Exception]:
     """RenderError when the MuJoCo layer was loaded (no mujoco import otherwise)."""
+    from apf_mujoco.cli.parsing import UsageError
+
     mod = sys.modules.get("apf_mujoco.sim.render")
     return mod.RenderError if mod is not None else UsageError
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line ``argv`` (default: this program's arguments); the exit status.
+
+    Signals (SIGINT, SIGTERM, SIGHUP; :func:`~apf_mujoco.output.signals_raise`)
+    are handled from the start, before anything slow is imported. One that
+    arrives before the command's outputs are committed interrupts it, whatever
+    runs then (start-up imports, compiled planning code, a library): exit
+    128 + the signal number, one line on stderr, no output written and the old
+    files kept. One that arrives after the commit is ignored: the outputs are
+    complete and the command ends with its own status (0, or 1 for a failed
+    case). Called as the program (``argv`` None), the signals stay ignored from
+    then until the process has exited, so none can kill it with the default
+    action once its outcome is decided.
+    """
     try:
-        with signals_raise():
-            return _main(argv)
+        with signals_raise(until_exit=argv is None):
+            status = _main(argv)
+            interruption_reported(status)  # sweep, reproduce: their own message
+            return status
     except Interrupted as e:
         print(f"error: interrupted by {e.name}; no output written", file=sys.stderr)
         return e.status
@@ -147,16 +184,21 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main(argv: Sequence[str] | None) -> int:
+    from apf_mujoco.cli.parsing import EXIT_OK, EXIT_USAGE, UsageError, _one_line
+    from apf_mujoco.extras import MissingExtraError
+
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in DELEGATED:
-        import importlib
-
         try:
             module = importlib.import_module(DELEGATED[argv[0]][0])
             return module.main(argv[1:], prog=f"apf-mujoco {argv[0]}")
         except MissingExtraError as e:
             print(f"error: {_one_line(e)}", file=sys.stderr)
             return EXIT_USAGE
+    from apf_mujoco.output import OutputError
+    from apf_mujoco.planning.planners import PlannerError
+    from apf_mujoco.planning.scenario import ScenarioError
+
     try:
         try:
             args = build_parser().parse_args(argv)

@@ -31,6 +31,7 @@ forgets the current one by hand (the next call plans again from where the robot 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -218,6 +219,7 @@ class ApfPolicy:
             cut_loops=self.cut_loops,
             start=position,
             sensed_filter=self.clearance_filter,
+            ray_spacing=2.0 * math.pi / max(env.n_rays, 1),
         )
         self.plan, self.n_plans = first, 1
         # a failed one-shot plan is not driven (run_episode simulates nothing), nor
@@ -227,7 +229,7 @@ class ApfPolicy:
 
     def _follow(self, plan: PlanResult, position: np.ndarray) -> None:
         assert self._control is not None
-        self._control.follow(plan.path, position, plan.moving)
+        self._control.follow(plan.path, position, plan.moving, plan.nearby)
         self.plan = plan
         self.n_plans += 1
         if plan.ends_episode:  # stalled, unreachable, wall_lap: run_episode ends here

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import os
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -99,6 +100,52 @@ def _jitter(value: Any, field: str) -> float:
     if not (math.isfinite(value) and value >= 0.0):
         raise ValueError(f"{field}: must be a finite number of metres >= 0, got {value!r}")
     return float(value)
+
+
+def _action_array(action: Any) -> np.ndarray:
+    """``action`` as two finite float64 numbers ``(vx, vy)``: real numbers only (integers
+    or floats; not booleans, complex numbers, strings or other objects), else a
+    ValueError naming the action and what was expected."""
+    try:
+        raw = np.asarray(action)
+    except (TypeError, ValueError):  # a ragged list
+        raise ValueError(
+            f"action: expected two real numbers (vx, vy), got {_shown_action(action)}"
+        ) from None
+    if raw.dtype.kind == "O":  # Python objects: numbers too large for int64, or anything
+        if not all(
+            isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_)) for v in raw.flat
+        ):
+            raise ValueError(
+                f"action: expected two real numbers (vx, vy), got {_shown_action(action)}"
+            )
+        raw = np.array([_real(v) for v in raw.flat], dtype=np.float64).reshape(raw.shape)
+    elif raw.dtype.kind not in "iuf":
+        what = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}.get(
+            raw.dtype.kind, f"values of type {raw.dtype}"
+        )
+        raise ValueError(
+            f"action: expected two real numbers (vx, vy), got {what}: {_shown_action(action)}"
+        )
+    if raw.shape != (2,):
+        raise ValueError(f"action: expected shape (2,) (vx, vy), got shape {raw.shape}")
+    a = raw.astype(np.float64)
+    if not np.isfinite(a).all():
+        raise ValueError(f"action: must be finite, got {a.tolist()}")
+    return a
+
+
+def _real(v: numbers.Real) -> float:
+    """``v`` as a float; an integer too large for one is infinite (of its sign)."""
+    try:
+        return float(v)
+    except OverflowError:
+        return math.inf if v > 0 else -math.inf
+
+
+def _shown_action(action: Any) -> str:
+    text = repr(action)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 class OmniNavEnv(gym.Env):
@@ -399,11 +446,7 @@ class OmniNavEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         if self._done:
             raise RuntimeError("the episode has ended (terminated or truncated); call reset()")
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (2,):
-            raise ValueError(f"action: expected shape (2,) (vx, vy), got shape {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action: must be finite, got {a.tolist()}")
+        a = _action_array(action)
         cmd = np.clip(a, -1.0, 1.0) * self.max_speed
         scene.set_command(cmd[0], cmd[1])
         self._physics()

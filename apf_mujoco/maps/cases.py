@@ -47,7 +47,9 @@ def _time_limit(world: tuple[float, float], optimal: float = 0.0) -> float:
     world: twice its width plus height (or three times a known optimal path
     length) at the default top speed of 1 m/s; at most MAX_TIME_LIMIT."""
     need = max(2.0 * (world[0] + world[1]), 3.0 * optimal) / 1.0
-    return float(min(MAX_TIME_LIMIT, max(120.0, math.ceil(need))))
+    if not need <= MAX_TIME_LIMIT:  # also an infinite (or NaN) need: no ceil of it
+        return float(MAX_TIME_LIMIT)
+    return float(max(120.0, math.ceil(need)))
 
 
 def _scen_cases(

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from apf_mujoco.maps.errors import _fail
-from apf_mujoco.maps.files import MAX_TEXT_BYTES, _check_side, _text_lines
+from apf_mujoco.maps.files import MAX_MAP_SIDE, MAX_TEXT_BYTES, _check_side, _text_lines
 from apf_mujoco.maps.grid import GridMap
 
 #: MovingAI terrain: passable, and every character allowed.
@@ -133,6 +133,45 @@ def read_scen(path: str | os.PathLike[str], grid: GridMap | None = None) -> list
     ]
 
 
+#: The fields of a ``.scen`` problem line, in order.
+_SCEN_FIELDS = (
+    "bucket",
+    "map",
+    "width",
+    "height",
+    "start_x",
+    "start_y",
+    "goal_x",
+    "goal_y",
+    "optimal_length",
+)
+
+
+def _scen_number(
+    path: str | os.PathLike[str], where: str, name: str, text: str, whole: bool
+) -> int | float:
+    """One number of a ``.scen`` line: a whole number >= 0, or (``optimal_length``) a
+    finite number >= 0; an error naming the file, the line and the field otherwise."""
+    shown = repr(text.strip()[:20])
+    try:
+        value = int(text) if whole else float(text)
+    except ValueError:
+        what = "a whole number" if whole else "a number"
+        raise _fail(path, f"{where}: {name} must be {what}, got {shown}") from None
+    if not whole and not math.isfinite(value):
+        raise _fail(path, f"{where}: {name} must be a finite number, got {shown}")
+    if value < 0 and name in ("bucket", "width", "height", "optimal_length"):
+        raise _fail(path, f"{where}: {name} must be >= 0, got {shown}")
+    return value
+
+
+def _longest_path(rows: int, cols: int) -> float:
+    """An upper bound of any shortest path on a ``cols`` x ``rows`` octile map: every
+    cell visited once, by diagonal moves (a side at most MAX_MAP_SIDE when unknown)."""
+    cells = max(1, min(rows, MAX_MAP_SIDE)) * max(1, min(cols, MAX_MAP_SIDE))
+    return cells * math.sqrt(2.0)
+
+
 def _scen_pair(path: str | os.PathLike[str], line: int, raw: str, grid: GridMap | None) -> ScenPair:
     """The problem on line ``line`` of a ``.scen`` file (checked against ``grid``)."""
     where = f"line {line}"
@@ -145,17 +184,12 @@ def _scen_pair(path: str | os.PathLike[str], line: int, raw: str, grid: GridMap 
             f"{where}: expected 9 tab-separated fields (bucket map width height start_x "
             f"start_y goal_x goal_y optimal_length), got {len(fields)}",
         )
-    try:
-        bucket, width, height, sx, sy, gx, gy = (int(fields[j]) for j in (0, 2, 3, 4, 5, 6, 7))
-        optimal = float(fields[8])
-    except ValueError:
-        raise _fail(
-            path,
-            f"{where}: bucket, sizes and coordinates must be whole numbers, "
-            "optimal_length a number",
-        ) from None
-    if not (math.isfinite(optimal) and optimal >= 0.0) or bucket < 0:
-        raise _fail(path, f"{where}: bucket and optimal_length must be >= 0")
+    values = []
+    for j, name in enumerate(_SCEN_FIELDS):
+        if j == 1:  # the map's name: not read
+            continue
+        values.append(_scen_number(path, where, name, fields[j], whole=j != 8))
+    bucket, width, height, sx, sy, gx, gy, optimal = values
     if grid is not None:
         rows, cols = grid.shape
         if (width, height) != (cols, rows):
@@ -166,4 +200,11 @@ def _scen_pair(path: str | os.PathLike[str], line: int, raw: str, grid: GridMap 
         for label, x, y in (("start", sx, sy), ("goal", gx, gy)):
             if not (0 <= x < cols and 0 <= y < rows):
                 raise _fail(path, f"{where}: {label} ({x}, {y}) outside the {cols} x {rows} map")
+    longest = _longest_path(height, width)
+    if optimal > longest:
+        raise _fail(
+            path,
+            f"{where}: optimal_length {fields[8].strip()[:20]!r} is longer than any path on a "
+            f"{width} x {height} map (at most {longest:.6g}, through every cell)",
+        )
     return ScenPair(line, bucket, (sx, sy), (gx, gy), optimal)

@@ -11,6 +11,11 @@ in the other modes without it), ``p = (255 - v) / 255`` (``v / 255`` when
 ``p < free_thresh``, unknown otherwise. In ``raw`` mode the value itself
 (``255 - v`` when ``negate``) is the occupancy in percent: 0..100 is
 thresholded the same way, anything above 100 is unknown.
+
+The YAML is read as ROS reads it (yaml-cpp): ``5e-2`` and ``-1e1`` are numbers
+(YAML 1.1 would read an exponent without a dot as a string), and a key given
+twice is an error naming it (the scenario loader's strict safe loader,
+:mod:`apf_mujoco.planning.scenario.safe_yaml`).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from apf_mujoco.maps.errors import MapImportError, _describe, _fail, _one_line, 
 from apf_mujoco.maps.files import MAX_YAML_BYTES, _read_bytes
 from apf_mujoco.maps.grid import GridMap
 from apf_mujoco.maps.images import _read_image
+from apf_mujoco.planning.scenario.safe_yaml import _StrictLoader
 
 #: ROS map YAML keys: required, then optional.
 _ROS_REQUIRED = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
@@ -84,14 +90,19 @@ def _load_yaml(yaml_path: Path) -> dict[Any, Any]:
     """The YAML file parsed: a mapping of known keys holding every required one."""
     data = _read_bytes(yaml_path, MAX_YAML_BYTES, "map YAML file")
     try:
-        doc = yaml.safe_load(data.decode("utf-8-sig"))
+        doc = yaml.load(data.decode("utf-8-sig"), Loader=_StrictLoader)  # a safe loader
     except UnicodeDecodeError:
         raise _fail(yaml_path, "not UTF-8 text: not a map YAML file") from None
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(err, "problem", None) or "cannot parse"
-        raise _fail(yaml_path, f"YAML syntax error{where}: {problem}") from None
+        problem = _one_line(getattr(err, "problem", None) or "cannot parse")
+        kind = (
+            "YAML error"
+            if isinstance(err, yaml.constructor.ConstructorError)
+            else "YAML syntax error"
+        )
+        raise _fail(yaml_path, f"{kind}{where}: {problem}") from None
     except RecursionError:
         raise _fail(yaml_path, "YAML nested too deeply") from None
     except Exception as err:  # a value PyYAML's constructors choke on (a huge integer)

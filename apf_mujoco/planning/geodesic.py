@@ -21,8 +21,11 @@ then Dijkstra from the goal over 16 neighbours, which keeps the metric within
 3 % of Euclidean) and pulled taut on the exact geometry (the regression search
 of Section 3.4, with ``tuning.rs_tolerance_fraction``), so its points are
 checked against the true obstacles, never against the grid. Where the grid
-does not connect the stop to the goal (a passage narrower than its cells) the
-escape is the paper's wall-following.
+does not connect the stop to the goal but the free C-space does (a passage
+narrower than its cells: no cell centre falls in it), the way is searched again
+on grids of half, then a quarter, the cell (:func:`finer_way`, mechanism
+``finer_grid``); only where none of them connects it is the escape the paper's
+wall-following.
 
 ``--rules paper`` never calls this module.
 
@@ -40,11 +43,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from apf_mujoco.planning.geodesic_field import GeodesicField
+from apf_mujoco.planning.geodesic_grid import _grid_shape
 from apf_mujoco.planning.geodesic_grid import cell_clearances as cell_clearances
 from apf_mujoco.planning.geodesic_grid import clearance_grid as clearance_grid
 from apf_mujoco.planning.geodesic_way import geodesic_field, geodesic_way, way_on
@@ -53,9 +57,16 @@ from apf_mujoco.planning.geodesic_way import prepare_geodesic as prepare_geodesi
 from apf_mujoco.planning.geodesic_way import uses_corridor as uses_corridor
 from apf_mujoco.planning.geodesic_way import uses_focused_search as uses_focused_search
 from apf_mujoco.planning.scenario import Params, Tuning
-from apf_mujoco.planning.world import WorldView
+from apf_mujoco.planning.world import WorldView, map_is_known, merge_for
 
-__all__ = ["GeodesicField", "geodesic_escape", "geodesic_field", "geodesic_way", "way_on"]
+__all__ = [
+    "GeodesicField",
+    "finer_way",
+    "geodesic_escape",
+    "geodesic_field",
+    "geodesic_way",
+    "way_on",
+]
 
 
 @dataclass(frozen=True)
@@ -92,12 +103,11 @@ def geodesic_escape(
     back = _walk_back(world, q, goal, params, tuning, track)
     start = back[-1] if len(back) else np.asarray(q, dtype=np.float64)
     way = geodesic_way(world, start, goal, params, tuning)
-    if way is None:
-        return None
-    pts = _walk(way, params.step)
-    if len(back):
-        pts = np.vstack([np.asarray(q, dtype=np.float64)[None], back[:-1], pts])
-    if len(pts) < 2 or world.path_clearances(pts).min() <= 0.0:
+    pts = _escape_points(world, q, back, way, params)
+    if pts is None:  # the grid does not connect the stop: a passage finer than its cells?
+        way = finer_way(world, start, goal, params, tuning)
+        pts = _escape_points(world, q, back, way, params)
+    if pts is None or way is None:
         return None
     # index in ``pts`` of the last turning point of the way
     last_turn = _last_vertex_index(way, params.step) + len(back)
@@ -111,6 +121,68 @@ def geodesic_escape(
         if world.segment_clearance(p, g) >= params.rho0:
             return GeodesicEscape(pts[1 : i + 1], True)
     return GeodesicEscape(pts[1:], True)
+
+
+def _escape_points(
+    world: WorldView,
+    q: Sequence[float],
+    back: np.ndarray,
+    way: np.ndarray | None,
+    params: Params,
+) -> np.ndarray | None:
+    """The escape's points: ``q``, the walk back, then ``way`` in steps; ``None``
+    without a way, or where a point is not clear of the true obstacles."""
+    if way is None:
+        return None
+    pts = _walk(way, params.step)
+    if len(back):
+        pts = np.vstack([np.asarray(q, dtype=np.float64)[None], back[:-1], pts])
+    if len(pts) < 2 or world.path_clearances(pts).min() <= 0.0:
+        return None
+    return pts
+
+
+#: :func:`finer_way`: the finest cell (m) tried, and the clearance its cells need
+#: (at most ``tuning.min_wall_offset``), as a fraction of the cell: a passage of
+#: C-space width ``w`` is resolved by cells of about ``w / 1.5`` or finer.
+FINEST_CELL = 0.025
+FINER_OFFSET = 0.25
+#: :func:`finer_way`: the most cells a finer grid may have (``tuning.geodesic_max_cells``
+#: if more): 0.05 m cells in a 100 m world, 0.1 m in a 200 m one.
+FINER_MAX_CELLS = 4_000_000
+
+
+def finer_way(
+    world: WorldView,
+    start: Sequence[float],
+    goal: Sequence[float],
+    params: Params,
+    tuning: Tuning,
+) -> np.ndarray | None:
+    """The way from ``start`` to ``goal`` on grids of half, a quarter, ... the
+    cell of ``tuning``'s (down to :data:`FINEST_CELL`, and to the finest cell
+    that keeps :data:`FINER_MAX_CELLS`), for a passage the grid does not
+    resolve (their cells need a clearance of :data:`FINER_OFFSET` cells, at most
+    ``tuning.min_wall_offset``); ``None`` when the free C-space itself does not
+    connect them (the exact test, :meth:`WorldView.connected`), none of those
+    grids does, or ``finer_grid`` is switched off. Each finer grid is built once
+    per world view and kept."""
+    if not tuning.enabled("finer_grid") or not map_is_known(world):
+        return None
+    if not world.connected(start, goal, merge=merge_for(tuning.rules)):
+        return None
+    W, H = world.size
+    h = _grid_shape(world, tuning)[0]
+    cells = max(tuning.geodesic_max_cells, FINER_MAX_CELLS)
+    finest = max(FINEST_CELL, math.sqrt(W * H / cells))
+    while h > finest * 1.25:
+        h = max(0.5 * h, finest)
+        offset = min(tuning.min_wall_offset, FINER_OFFSET * h)
+        fine = replace(tuning, geodesic_cell=h, geodesic_max_cells=cells, min_wall_offset=offset)
+        way = geodesic_way(world, start, goal, params, fine)
+        if way is not None:
+            return way
+    return None
 
 
 #: Walk back along the track only when that saves more than this fraction of the way.

@@ -317,6 +317,30 @@ class ObstacleMemory:
             self._arr = np.array(list(self._cells.values()), dtype=float).reshape(-1, 2)
         return self._arr
 
+    def points_near(self, center: np.ndarray, reach: float) -> np.ndarray:
+        """The remembered points within the square of half-side ``reach`` round
+        ``center`` (m), (k, 2): with ``evidence=True`` found by the cell keys
+        (one sorted range per row of cells), not by a pass over every point."""
+        c = np.asarray(center, dtype=float).reshape(2)
+        if not self.evidence:
+            pts = self.points
+            off = np.abs(pts - c)
+            return pts[(off[:, 0] <= reach) & (off[:, 1] <= reach)]
+        if len(self._keys) == 0:
+            return np.zeros((0, 2))
+        lo = np.floor((c - reach) / self.cell).astype(np.int64) + _KEY_OFFSET
+        hi = np.floor((c + reach) / self.cell).astype(np.int64) + _KEY_OFFSET
+        rows = np.arange(lo[0], hi[0] + 1, dtype=np.int64) * _KEY_SPAN
+        first = np.searchsorted(self._keys, rows + lo[1], side="left")
+        last = np.searchsorted(self._keys, rows + hi[1], side="right")
+        take = np.flatnonzero(last > first)
+        if len(take) == 0:
+            return np.zeros((0, 2))
+        idx = np.concatenate([np.arange(first[i], last[i]) for i in take])
+        pts = self._xy[idx]
+        off = np.abs(pts - c)
+        return pts[(off[:, 0] <= reach) & (off[:, 1] <= reach)]
+
     def update(self, scan: Scan, keep: np.ndarray | None = None) -> None:
         """Forget what the rays of ``scan`` passed through, then remember its hits
         (``evidence=True``: only the hits of rays ``keep`` selects, when given)."""

@@ -49,6 +49,12 @@ class PlanResult:
     #: (K, 5) rows ``x, y, vx, vy, id`` (:meth:`MovingObstacles.seen_now`), for the
     #: velocity commands' clearance filter; ``None`` where nothing is tracked.
     moving: np.ndarray | None = None
+    #: Replanning in unknown worlds: the remembered obstacle points near the robot
+    #: (within :data:`~apf_mujoco.planning.replanning.NEARBY_REACH`, the robot's own
+    #: recent positions taken as free), (K, 2), so that the velocity commands keep
+    #: off what was seen before as off the current rays (``seen_clearance``);
+    #: ``None`` where nothing is remembered.
+    nearby: np.ndarray | None = None
     #: Wall time (ms) this call spent preparing the map (:func:`prepare`), apart
     #: from ``plan_time_ms``: 0 when the view was prepared before.
     prepare_ms: float = 0.0

@@ -82,6 +82,16 @@ MOVER_WAIT_REACH = 3.0
 #: (:attr:`PlanResult.ends_episode`: the robot does not drive on).
 ENDS_EPISODE = frozenset({"stalled", "unreachable", "wall_lap"})
 
+#: Unknown worlds: the remembered obstacle points within this half-side (m) of the
+#: robot go with every plan (:attr:`PlanResult.nearby`), for the velocity commands.
+#: The speed governor brakes for points within the stopping distance at full speed
+#: (0.25 m at 1 m/s and 2 m/s^2) of the robot disc; the clearance filter looks 0.3 m out.
+NEARBY_REACH = 1.0
+#: ... minus those within the robot radius less this (m) of one of the robot's last
+#: :data:`TRAIL_LENGTH` positions (a point the robot stood on is free).
+TRAIL_TOLERANCE = 0.02
+TRAIL_LENGTH = 40
+
 
 @dataclass(frozen=True)
 class WallMode:
@@ -155,6 +165,8 @@ class Replanner:
         self._standing_plans = 0
         #: Where and when the robot last moved ``tuning.stalled_radius`` away.
         self._anchor: tuple[float, np.ndarray] | None = None
+        #: The robot's last positions, a control step apart: free space.
+        self._trail: deque[np.ndarray] = deque(maxlen=TRAIL_LENGTH)
 
     def prepare(self) -> float:
         """Build, before the first control step, what the replanning reuses step
@@ -229,6 +241,9 @@ class Replanner:
         res = self._update(t0, t, here, g, scan)
         if self.movers is not None and self.tuning.enabled("moving_clearance"):
             res = replace(res, moving=self.movers.seen_now(t))
+        if self.memory is not None and self.tuning.enabled("seen_clearance"):
+            self._trail.append(here.copy())
+            res = replace(res, nearby=self.nearby(here))
         if res.ends_episode or res.reason in _NOT_STALLED or not standing_still(res.path, here):
             self._standing_plans = 0
             return res
@@ -236,6 +251,21 @@ class Replanner:
         if self._standing_plans >= self.tuning.stall_steps:
             return self._end(t0, "stalled", here, self.last_view)
         return res
+
+    def nearby(self, here: np.ndarray) -> np.ndarray:
+        """The remembered obstacle points within :data:`NEARBY_REACH` of ``here``
+        that no recent position of the robot's disc covers (its trail is free
+        space: a point there is a stale reading, not an obstacle), (K, 2); empty
+        without an obstacle memory (known and partial worlds)."""
+        if self.memory is None:
+            return np.zeros((0, 2))
+        pts = self.memory.points_near(here, NEARBY_REACH)
+        if len(pts) == 0 or not self._trail:
+            return pts
+        trail = np.array(self._trail)
+        d2 = ((pts[:, None, :] - trail[None, :, :]) ** 2).sum(axis=2).min(axis=1)
+        free = max(self.static_view.robot_radius - TRAIL_TOLERANCE, 0.0)
+        return pts[d2 >= free * free]
 
     def _update(self, t0: float, t: float, here, g, scan: Scan | None) -> PlanResult:
         self.moves.record(here)

@@ -19,6 +19,7 @@ import numpy as np
 __all__ = [
     "SAFETY_GAP",
     "approach_speed_limit",
+    "between_rays_factor",
     "limit_approach",
     "moving_clearances",
     "sensed_clearances",
@@ -43,7 +44,14 @@ def approach_speed_limit(
     return decel * (np.sqrt(delay * delay + 2.0 * room / decel) - delay)
 
 
-def limit_approach(v: np.ndarray, normals: np.ndarray, limits: np.ndarray) -> np.ndarray:
+#: :func:`limit_approach` with ``max_speed``: the speed disc as a polygon of this
+#: many sides (inscribed: every velocity it admits is at most ``max_speed``).
+SPEED_POLYGON_SIDES = 16
+
+
+def limit_approach(
+    v: np.ndarray, normals: np.ndarray, limits: np.ndarray, max_speed: float | None = None
+) -> np.ndarray:
     """The velocity closest to ``v`` whose speed towards each obstacle ``i`` is at most
     ``limits[i]``: ``-normals[i] . v <= limits[i]`` (``normals`` are unit vectors away
     from the obstacles).
@@ -52,12 +60,21 @@ def limit_approach(v: np.ndarray, normals: np.ndarray, limits: np.ndarray) -> np
     one constraint line, or a corner of two. With ``limits >= 0`` (static obstacles)
     ``0`` is always feasible and the result is never longer than ``v`` (projection
     onto a convex set that holds 0). A negative limit (an obstacle coming closer:
-    the robot must move *away*, :func:`moving_clearances`) can make the constraints
-    infeasible, squeezed between a wall and a moving obstacle: then the negative
-    limits are taken as 0 (stand, rather than drive into the wall).
+    the robot must move *away*, :func:`moving_clearances`) can ask for more than the
+    drive can do: with ``max_speed`` the result also keeps within it (the speed disc
+    as an inscribed polygon of :data:`SPEED_POLYGON_SIDES` sides), so that the
+    drive's own limits never bend the command into an obstacle. Where no velocity
+    obeys everything -- squeezed between a wall and a moving obstacle -- the
+    negative limits are taken as 0 (stand, rather than drive into the wall).
     """
     v = np.asarray(v, dtype=float)
-    limits = np.asarray(limits, dtype=float)
+    normals = np.asarray(normals, dtype=float).reshape(-1, 2)
+    limits = np.asarray(limits, dtype=float).reshape(-1)
+    if max_speed is not None and len(limits) and limits.min() < 0.0:
+        a = 2.0 * np.pi * np.arange(SPEED_POLYGON_SIDES) / SPEED_POLYGON_SIDES
+        side = max_speed * math.cos(math.pi / SPEED_POLYGON_SIDES)
+        normals = np.vstack([normals, -np.c_[np.cos(a), np.sin(a)]])
+        limits = np.concatenate([limits, np.full(SPEED_POLYGON_SIDES, side)])
     best = _nearest_admissible(v, normals, -limits)
     if best is None:  # infeasible (only with a negative limit): 0 is feasible
         best = _nearest_admissible(v, normals, -np.maximum(limits, 0.0))
@@ -65,47 +82,68 @@ def limit_approach(v: np.ndarray, normals: np.ndarray, limits: np.ndarray) -> np
 
 
 def _nearest_admissible(v: np.ndarray, normals: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """The ``x`` nearest ``v`` with ``normals @ x >= b``; ``None`` if there is none."""
+    """The ``x`` nearest ``v`` with ``normals @ x >= b``; ``None`` if there is none.
+
+    The candidates -- ``v``, ``0`` (when feasible), ``v`` projected onto each
+    violated constraint line and every corner of two lines -- are made and checked
+    at once (vectorised: a sensed filter has tens of constraints)."""
     slack = normals @ v - b
     if len(b) == 0 or slack.min() >= 0.0:
         return v
-    cands = [np.zeros(2)] if b.max() <= 0.0 else []
-    for i in np.flatnonzero(slack < 0.0):
-        cands.append(v - slack[i] * normals[i])
-    for i in range(len(b)):
-        for j in range(i + 1, len(b)):
-            m = np.array([normals[i], normals[j]])
-            if abs(np.linalg.det(m)) > 1e-9:
-                cands.append(np.linalg.solve(m, np.array([b[i], b[j]])))
-    best, best_d = None, math.inf
-    for x in cands:
-        if np.all(normals @ x - b >= -1e-12):
-            d = float((x - v) @ (x - v))
-            if d < best_d:
-                best, best_d = x, d
-    return best
+    viol = np.flatnonzero(slack < 0.0)
+    parts = [np.zeros((1 if b.max() <= 0.0 else 0, 2))]
+    parts.append(v[None, :] - slack[viol, None] * normals[viol])
+    i, j = np.triu_indices(len(b), 1)
+    if len(i):  # corners: normals[i] . x = b[i] and normals[j] . x = b[j] (Cramer's rule)
+        a1, a2 = normals[i], normals[j]
+        det = a1[:, 0] * a2[:, 1] - a1[:, 1] * a2[:, 0]
+        ok = np.abs(det) > 1e-9
+        if ok.any():
+            b1, b2, a1, a2, det = b[i][ok], b[j][ok], a1[ok], a2[ok], det[ok]
+            x = (b1 * a2[:, 1] - b2 * a1[:, 1]) / det
+            y = (a1[:, 0] * b2 - a2[:, 0] * b1) / det
+            parts.append(np.c_[x, y])
+    cands = np.vstack(parts)
+    feasible = np.all(cands @ normals.T - b >= -1e-12, axis=1)
+    if not feasible.any():
+        return None
+    cands = cands[feasible]
+    d = ((cands - v) ** 2).sum(axis=1)
+    return cands[int(np.argmin(d))].copy()
 
 
 #: Sensed clearance filter: points within this gap (m) of the robot disc count ...
 SENSED_FILTER_REACH = 0.3
 #: ... the nearest one per sector of this many round the robot.
-SENSED_FILTER_SECTORS = 8
+SENSED_FILTER_SECTORS = 16
+
+
+def between_rays_factor(ray_spacing: float) -> float:
+    """How much nearer than the hits beside it an unseen corner can be: a convex
+    corner of 90 degrees or more whose tip lies between two rays ``ray_spacing``
+    (radians) apart is at least this fraction of the distance of the nearer of the
+    two hits on its faces (``cos(s/2) - sin(s/2)``: the worst case is the tip on the
+    bisector, each face at 45 degrees to it; 0.955 for 72 rays). 1 for 0."""
+    half = 0.5 * float(ray_spacing)
+    return math.cos(half) - math.sin(half)
 
 
 def sensed_clearances(
-    position: np.ndarray, points: np.ndarray, radius: float
+    position: np.ndarray, points: np.ndarray, radius: float, ray_spacing: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(gaps, normals)`` of the clearance filter for sensed ``points`` (the
-    rangefinder hits): the robot disc's gap to the nearest point in each of
-    :data:`SENSED_FILTER_SECTORS` sectors round it, within
-    :data:`SENSED_FILTER_REACH`, and the unit normals from those points to the
-    robot. A wall corner between two rays is then still held off by the hits on
-    either side of it."""
+    rangefinder hits, and what the robot remembers of earlier ones): the robot
+    disc's gap to the nearest point in each of :data:`SENSED_FILTER_SECTORS`
+    sectors round it, within :data:`SENSED_FILTER_REACH`, and the unit normals
+    from those points to the robot. A wall corner between two rays is then still
+    held off by the hits on either side of it; with ``ray_spacing`` (the rays'
+    angle apart, radians) each point's distance is first cut by
+    :func:`between_rays_factor`, so the gap kept holds for the corner's tip too."""
     p = np.asarray(position, dtype=float).reshape(2)
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     rel = p - pts
     d = np.hypot(rel[:, 0], rel[:, 1])
-    near = (d - radius <= SENSED_FILTER_REACH) & (d > 1e-9)
+    near = (d * between_rays_factor(ray_spacing) - radius <= SENSED_FILTER_REACH) & (d > 1e-9)
     if not near.any():
         return np.zeros(0), np.zeros((0, 2))
     rel, d = rel[near], d[near]
@@ -117,7 +155,7 @@ def sensed_clearances(
     order = np.lexsort((d, sector))
     first = np.concatenate([[True], sector[order][1:] != sector[order][:-1]])
     keep = order[first]
-    return d[keep] - radius, rel[keep] / d[keep, None]
+    return d[keep] * between_rays_factor(ray_spacing) - radius, rel[keep] / d[keep, None]
 
 
 def moving_clearances(

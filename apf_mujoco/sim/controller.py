@@ -470,7 +470,7 @@ class PathTracker:
                     desired *= cap / norm
         near = self._near(clearances)
         if near is not None:
-            desired = limit_approach(desired, *near)
+            desired = limit_approach(desired, *near, self.max_speed)
 
         delta = desired - self._command
         max_delta = self.max_accel * self.control_dt
@@ -479,7 +479,7 @@ class PathTracker:
             delta *= max_delta / dn
         command = self._command + delta
         if near is not None:
-            command = limit_approach(command, *near)
+            command = limit_approach(command, *near, self.max_speed)
         self._command = command
         return self._command.copy()
 

@@ -327,6 +327,7 @@ class _ClosedLoop:
             ),
             cut_loops=cut_loops,
             sensed_filter=clearance_filter,
+            ray_spacing=2.0 * math.pi / max(scene.n_rays, 1),
         )
         self.tracker = self.control.tracker
         vmax_obstacles = max((m.motion.speed for m in scenario.moving_obstacles), default=0.0)
@@ -415,15 +416,15 @@ class _ClosedLoop:
         new = hook(ctx)
         if new is None:
             return
-        moving = None
+        moving = nearby = None
         if hasattr(new, "path"):
             self.plan = new
             self.plan_time_ms += float(new.plan_time_ms)
             self.n_plans += 1
             if self._check_ended(new):
                 return
-            new, moving = new.path, new.moving
-        self.control.follow(new, pos, moving)
+            new, moving, nearby = new.path, new.moving, new.nearby
+        self.control.follow(new, pos, moving, nearby)
         self.followed.append((len(self.driven) - 1, self.tracker.path))
 
     def _check_ended(self, plan: PlanResult) -> bool:

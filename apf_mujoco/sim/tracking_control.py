@@ -84,6 +84,7 @@ class TrackingControl:
         cut_loops: bool = True,
         start: np.ndarray | None = None,
         sensed_filter: bool = True,
+        ray_spacing: float = 0.0,
     ) -> None:
         planned = np.asarray(path, dtype=float).reshape(-1, 2)
         first = np.array(case.start if start is None else start, dtype=float)
@@ -103,17 +104,32 @@ class TrackingControl:
         #: Governed without a map (unknown worlds): the clearance filter holds the
         #: robot off the rangefinder hits instead (:func:`sensed_clearances`).
         self.sensed_filter = sensed_filter
+        #: The rays' angle apart (radians): the sensed filter allows for a corner
+        #: between two rays (:func:`~apf_mujoco.sim.clearance_filter.between_rays_factor`).
+        #: Off with the mechanism ``seen_clearance`` (as the obstacle memory's points).
+        self.ray_spacing = float(ray_spacing) if scenario.tuning.enabled("seen_clearance") else 0.0
         #: The moving obstacles of the latest plan (:meth:`follow`): the clearance
         #: filter holds the robot's approach *relative* to each (:func:`moving_clearances`).
         self.moving: np.ndarray | None = None
+        #: What the latest plan remembered of the obstacles near the robot
+        #: (:attr:`PlanResult.nearby`): the speed governor and the sensed filter
+        #: keep off it as off the current hits.
+        self.nearby: np.ndarray | None = None
 
     def follow(
-        self, path: np.ndarray, position: np.ndarray, moving: np.ndarray | None = None
+        self,
+        path: np.ndarray,
+        position: np.ndarray,
+        moving: np.ndarray | None = None,
+        nearby: np.ndarray | None = None,
     ) -> None:
         """Track ``path`` from now on, starting at the robot's ``position``;
-        ``moving``: the moving obstacles the plan saw (:attr:`PlanResult.moving`)."""
+        ``moving``: the moving obstacles the plan saw (:attr:`PlanResult.moving`);
+        ``nearby``: the remembered obstacle points near the robot
+        (:attr:`PlanResult.nearby`)."""
         self.tracker.reset(_drive_path(np.asarray(path, float), position))
         self.moving = moving
+        self.nearby = nearby
 
     def command(
         self,
@@ -135,8 +151,10 @@ class TrackingControl:
             clearances = (gaps[self.rows], normals[self.rows])
         if self.governed:
             seen = hits()
+            if self.nearby is not None and len(self.nearby):  # and what was seen before
+                seen = np.vstack([np.asarray(seen, dtype=float).reshape(-1, 2), self.nearby])
             if clearances is None and self.sensed_filter:  # no map: the filter on the hits
-                clearances = sensed_clearances(position, seen, radius)
+                clearances = sensed_clearances(position, seen, radius, self.ray_spacing)
             if self.moving is not None and len(self.moving):
                 clearances = _with_moving(
                     clearances, moving_clearances(position, self.moving, radius)

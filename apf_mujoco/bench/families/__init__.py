@@ -1,4 +1,5 @@
-"""Seeded world families: mazes, office floors, occupancy grids, forests, paper-like worlds.
+"""Seeded world families: mazes, office floors, occupancy grids, forests, paper-like
+worlds, warehouses, cities, caves and dense grids.
 
 :func:`family_scenario` builds one world of a family with ``n_cases`` hard cases
 in it, deterministically from an integer seed (a :class:`numpy.random.Generator`),
@@ -14,8 +15,9 @@ obstacle and the border, they are at least ``separation`` x ``size`` apart
 connected component of free C-space -- chosen from the components of
 :meth:`WorldView.free_space` and confirmed with :meth:`WorldView.connected` in
 the final world. A world in which no such cases are found (possible only for the
-random families ``grid`` and ``paper_like``) is redrawn, at most ``max_tries``
-times, then :class:`GenerationError` is raised.
+random families ``grid``, ``paper_like`` and ``dense_grid``, and for small
+caves) is redrawn, at most ``max_tries`` times, then :class:`GenerationError`
+is raised.
 
 Families and their options (``family_options``; all lengths in metres):
 
@@ -51,6 +53,29 @@ Families and their options (``family_options``; all lengths in metres):
                 and cylinders with radii in
                 :data:`~apf_mujoco.bench.world_generation.CYLINDER_RADIUS`, half
                 each, plus ``u_traps`` U-shaped traps (default one per 400 m^2).
+``warehouse``   a hall (walls ``wall_thickness``, 0.3) of shelf rows
+                ``shelf_depth`` (1.0) deep, along x or y, with an aisle drawn
+                per aisle from ``aisle_width`` (default 1.25-3 robot widths; a
+                number or a pair) between every two rows, a cross aisle of
+                ``cross_aisle_width`` (default 4 robot widths, the perimeter
+                aisle's too) every ``cross_every`` (3) ``shelf_length`` (4.0);
+                each run of shelves one box. Cases from aisle to aisle.
+``city``        streets (``street_width``, (3, 6)) and blocks (``block_size``,
+                (8, 24); smaller in worlds under 72 m) alternating along both
+                axes, ``closed`` (0.1) of the inner street segments closed
+                where the streets stay connected, ``split`` (0.5) of the blocks
+                cut into 2 or 4 buildings by alleys (``alley_width``, 3 robot
+                widths), ``kiosks`` (0.5 per street segment) cylinders of
+                ``kiosk_radius`` ((0.3, 0.8)) along the building lines.
+``cave``        a cellular automaton: cells of at least ``cell_size`` (4 robot
+                radii, stretched to fill the world), ``fill`` (0.45) random
+                walls, ``steps`` (4) of the 4-5 rule, only the largest free
+                region kept; walls merged into boxes as for ``grid``.
+``dense_grid``  as ``grid`` with cells one robot diameter and an eighth wide
+                (``cell_size``, default ``2.25 robot_radius``) and ``density``
+                0.25: one-cell squeezes 0.05 m wide in C-space; more boxes than
+                a scenario holds (from about 110 m) raise
+                :class:`GenerationError` naming ``cell_size``.
 
 Options every family takes: ``margin`` (0.2), ``separation`` (0.5), ``max_tries``
 (20), ``knowledge`` (``"known"``) of the cases, and ``movers`` (0): moving
@@ -66,7 +91,10 @@ Obstacle counts with the default options, measured on seeds 0-2 at 20 / 50 /
 46-53 / 364-387 / 1542-1597, rooms 43-50 / 276-295 / 1179-1210, grid 219-248 /
 1381-1414 / 5595-5679 (density 0.2; 0.3 gives about 7400 at 100 m), forest 80 /
 500 / 2000 (``density=50, radius=(0.1, 0.3), min_gap=0.5``: 5000 at 100 m),
-paper_like 15 / 93 / 375. Generation, case placement and its connectivity
+paper_like 15 / 93 / 375; at 20 / 50 / 100 / 200 m (seeds 0-4) warehouse
+12-13 / 100-104 / 357-375 / 1564-1624, city 7-10 / 23-35 / 53-86 / 227-277,
+cave 19-36 / 171-191 / 724-767 / 2879-3027, dense_grid 303-324 / 1967-2017 /
+7956-8020 / -- (about 32 000 boxes: too many). Generation, case placement and its connectivity
 check included, takes well under a second at 20 m and 0.2-3.5 s at 100 m (grid
 the slowest: the free-space polygons of 5600 boxes).
 
@@ -76,7 +104,8 @@ the slowest: the free-space polygons of 5600 boxes).
     python -m apf_mujoco.bench.families --family maze --size 20 --seed 1 --out maze.yaml
 
 One module per family, each with its builder and its ``FAMILY`` record
-(:mod:`.maze`, :mod:`.rooms`, :mod:`.grid`, :mod:`.forest`, :mod:`.paper_like`),
+(:mod:`.maze`, :mod:`.rooms`, :mod:`.grid`, :mod:`.forest`, :mod:`.paper_like`,
+:mod:`.warehouse`, :mod:`.city`, :mod:`.cave`, :mod:`.dense_grid`),
 registered in :data:`~.registry.REGISTRY`; what a family is in :mod:`.family`,
 its options and their checks in :mod:`.options`, the solvable cases in
 :mod:`.solvable_cases`, the movers in :mod:`.movers`, the generator in

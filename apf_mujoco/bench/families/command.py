@@ -60,7 +60,7 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     """The argument parser of :func:`main` (errors raise instead of exiting)."""
     ap = Parser(
         prog=prog or "python -m apf_mujoco.bench.families",
-        description="Write a seeded world of a family (maze, rooms, grid, forest, paper_like) "
+        description=f"Write a seeded world of a family ({', '.join(FAMILIES)}) "
         "with solvable cases as a scenario file.",
     )
     ap.add_argument("--family", choices=FAMILIES, required=True, help="world family")

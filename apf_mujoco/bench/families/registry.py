@@ -11,7 +11,17 @@ from __future__ import annotations
 import inspect
 import math
 
-from apf_mujoco.bench.families import forest, grid, maze, paper_like, rooms
+from apf_mujoco.bench.families import (
+    cave,
+    city,
+    dense_grid,
+    forest,
+    grid,
+    maze,
+    paper_like,
+    rooms,
+    warehouse,
+)
 from apf_mujoco.bench.families.family import Family
 from apf_mujoco.bench.families.options import COMMON_OPTIONS
 from apf_mujoco.bench.world_generation import GenerationError
@@ -26,8 +36,21 @@ __all__ = [
 ]
 
 #: Every family by name, in the order they are reported.
+#: New families go last: a family's random stream is seeded with its index here,
+#: so appending one leaves every other family's worlds as they were.
 REGISTRY: dict[str, Family] = {
-    f.name: f for f in (maze.FAMILY, rooms.FAMILY, grid.FAMILY, forest.FAMILY, paper_like.FAMILY)
+    f.name: f
+    for f in (
+        maze.FAMILY,
+        rooms.FAMILY,
+        grid.FAMILY,
+        forest.FAMILY,
+        paper_like.FAMILY,
+        warehouse.FAMILY,
+        city.FAMILY,
+        cave.FAMILY,
+        dense_grid.FAMILY,
+    )
 }
 #: The world families, in the order they are reported.
 FAMILIES: tuple[str, ...] = tuple(REGISTRY)
@@ -57,7 +80,7 @@ def expected_obstacles(family: str, size: float) -> tuple[int, int]:
 
 def family_defaults(family: str) -> dict[str, object]:
     """The options ``family`` takes, with their defaults (common ones included;
-    ``None`` means a default derived from the robot radius)."""
+    ``None`` means a default derived from the robot radius or the world's size)."""
     sig = inspect.signature(REGISTRY[check_family(family)].build)
     own = {k: p.default for k, p in list(sig.parameters.items())[2:]}
     return {**own, **COMMON_OPTIONS}

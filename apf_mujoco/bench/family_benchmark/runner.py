@@ -1,8 +1,9 @@
 """Run the families benchmark: :func:`run_family_benchmark`.
 
 Worlds are independent jobs (:mod:`.world_job`) run by a
-:class:`~concurrent.futures.ProcessPoolExecutor` (``workers=1``: in this
-process), each process warmed up first so that no timed plan pays for
+:class:`~concurrent.futures.ProcessPoolExecutor` of spawned workers, which end
+with this process however it ends (``workers=1``: in this process), each
+process warmed up first so that no timed plan pays for
 compiling the kernels; results are gathered in order, so they do not depend on
 ``workers`` -- except what is measured on a clock (plan times, RRT*, and
 optima near their time limit).
@@ -11,6 +12,7 @@ optima near their time limit).
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import signal
 import sys
 import time
@@ -18,6 +20,12 @@ from collections.abc import Mapping
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
+from apf_mujoco.bench._cli import (
+    end_with_parent,
+    from_main_thread,
+    no_sigint_in_workers,
+    stop_pool,
+)
 from apf_mujoco.bench.family_benchmark.config import FamilyBenchConfig, as_config, rule_sets
 from apf_mujoco.bench.family_benchmark.summary import summarize
 from apf_mujoco.bench.family_benchmark.world_job import ompl_ok, run_world_job
@@ -42,12 +50,15 @@ def _warm_up() -> None:
         plan_ompl(world, (1.0, 3.0), (5.0, 3.0), clearance=0.2, seed=0)
 
 
-def _worker_ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the pool
+def _worker_ignore_sigint(pdeathsig: bool = True) -> None:
+    """A worker ends with its parent (even a ``kill -9`` of it) and ignores Ctrl-C
+    (the parent stops the pool)."""
+    end_with_parent(pdeathsig=pdeathsig)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _worker_init() -> None:
-    _worker_ignore_sigint()
+def _worker_init(pdeathsig: bool = True) -> None:
+    _worker_ignore_sigint(pdeathsig)
     _warm_up()
 
 
@@ -72,16 +83,7 @@ def run_family_benchmark(
             results.append(run_world_job(job))
             _progress(progress, i + 1, len(jobs), job, t0)
     else:
-        init = _worker_init if cfg.warm_up else _worker_ignore_sigint
-        with ProcessPoolExecutor(max_workers=cfg.workers, initializer=init) as pool:
-            futures = [pool.submit(run_world_job, job) for job in jobs]
-            try:
-                for i, (job, fut) in enumerate(zip(jobs, futures, strict=True)):
-                    results.append(fut.result())
-                    _progress(progress, i + 1, len(jobs), job, t0)
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+        results = _run_in_pool(cfg, jobs, progress, t0)
     records = [r for res in results for r in res["records"]]
     worlds = [res["world"] for res in results]
     solvable = {(w["family"], w["size"], w["seed"], c["case"]): c["solvable"] for w in worlds
@@ -102,6 +104,31 @@ def run_family_benchmark(
         "records": records,
         "summary": summarize(records),
     }
+
+
+def _run_in_pool(
+    cfg: FamilyBenchConfig, jobs: list[tuple[Any, ...]], progress: bool, t0: float
+) -> list[dict[str, Any]]:
+    """The results of ``jobs`` from a pool of ``cfg.workers`` spawned workers (no
+    thread of ours is forked), in order; a failed job or an interrupt ends the
+    workers at once, not after their current job."""
+    init = _worker_init if cfg.warm_up else _worker_ignore_sigint
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(
+        max_workers=cfg.workers, mp_context=ctx, initializer=init, initargs=(from_main_thread(),)
+    )
+    results = []
+    try:
+        with no_sigint_in_workers():
+            futures = [pool.submit(run_world_job, job) for job in jobs]
+        for i, (job, fut) in enumerate(zip(jobs, futures, strict=True)):
+            results.append(fut.result())
+            _progress(progress, i + 1, len(jobs), job, t0)
+    except BaseException:
+        stop_pool(pool)
+        raise
+    pool.shutdown()
+    return results
 
 
 def _progress(on: bool, done: int, total: int, job: tuple[Any, ...], t0: float) -> None:

@@ -9,6 +9,7 @@ stopped by a signal (the old ``--out`` is then left as it was).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,10 +26,26 @@ __all__ = ["build_parser", "main"]
 
 
 def _folder(text: str) -> Path:
-    """An argparse ``type``: an existing folder."""
-    if not Path(text).is_dir():
+    """An argparse ``type`` (``--scenarios``): an existing folder holding both scenario
+    files, made absolute (a relative file name alone would name a packaged scenario)."""
+    try:
+        folder = Path(os.path.abspath(text)) if text else None
+        ok = folder is not None and folder.is_dir()
+    except (OSError, ValueError):  # a name too long, a NUL
+        ok = False
+    if not ok:
         raise argparse.ArgumentTypeError(f"not a folder: {text!r}")
-    return Path(text)
+    missing = [
+        f"{name}.yaml"
+        for name in (STATIC_SCENARIO, MOVING_SCENARIO)
+        if not (folder / f"{name}.yaml").is_file()
+    ]
+    if missing:
+        raise argparse.ArgumentTypeError(
+            f"{' and '.join(missing)} not found in {text!r} (the folder must hold "
+            f"{STATIC_SCENARIO}.yaml and {MOVING_SCENARIO}.yaml)"
+        )
+    return folder
 
 
 def build_parser(prog: str | None = None) -> argparse.ArgumentParser:

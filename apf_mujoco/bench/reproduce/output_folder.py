@@ -26,7 +26,10 @@ from apf_mujoco.output import (
     WriteError,
     check_writable,
     forget_temp,
+    mark_committed,
+    raise_if_interrupted,
     register_temp,
+    signals_deferred,
     temp_stem,
 )
 
@@ -138,12 +141,13 @@ def _replacing(out: Path, name: str | os.PathLike[str] | None = None) -> Iterato
     """
     shown = str(out if name is None else name)
     made = [d for d in (out.parent, *out.parent.parents) if not d.exists()]
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{temp_stem(out.name)}.new-", dir=out.parent))
-    except OSError as err:
-        raise OutputError(f"output folder {shown!r}: {err.strerror or err}") from None
-    register_temp(tmp, folder=True)  # removed on a signal, whatever runs then
+    with signals_deferred():  # registered before a signal can act
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            tmp = Path(tempfile.mkdtemp(prefix=f".{temp_stem(out.name)}.new-", dir=out.parent))
+        except OSError as err:
+            raise OutputError(f"output folder {shown!r}: {err.strerror or err}") from None
+        register_temp(tmp, folder=True)  # removed on a signal, whatever runs then
     try:
         try:
             yield tmp
@@ -159,7 +163,10 @@ def _replacing(out: Path, name: str | os.PathLike[str] | None = None) -> Iterato
             _check_earlier_output(out, shown)
         except OSError as err:
             raise OutputError(f"output folder {shown!r}: {err.strerror or err}") from None
-        _swap_in(tmp, out)
+        with signals_deferred():  # swapped whole and marked before a signal can act
+            raise_if_interrupted()
+            _swap_in(tmp, out)
+            mark_committed()
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         for d in made:  # the folders made for it, if still empty

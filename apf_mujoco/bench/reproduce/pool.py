@@ -5,7 +5,8 @@ of spawned workers (``workers=1``: in this process), each warmed up first so
 that no timed plan pays for compiling the kernels. Results are filed by the
 job's key, so the numbers do not depend on the order in which jobs finish. A
 failed job or an interrupt (Ctrl-C, SIGTERM) cancels the jobs not started and
-ends the workers at once, not after their current job.
+ends the workers at once, not after their current job; the workers also end
+when this process dies (even by ``kill -9``).
 """
 
 from __future__ import annotations
@@ -16,8 +17,20 @@ from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
-from apf_mujoco.bench._cli import no_sigint_in_workers
+from apf_mujoco.bench._cli import (
+    end_with_parent,
+    from_main_thread,
+    no_sigint_in_workers,
+    stop_pool,
+)
 from apf_mujoco.bench.reproduce.jobs import Job, init_worker, warm_up_process
+
+
+def _init_worker(pdeathsig: bool = True) -> None:
+    """A worker ends with its parent (even a ``kill -9`` of it), then starts as
+    :func:`~apf_mujoco.bench.reproduce.jobs.init_worker` says."""
+    end_with_parent(pdeathsig=pdeathsig)
+    init_worker()
 
 
 def _run_jobs(jobs: Sequence[Job], workers: int, progress: bool) -> dict[Any, Any]:
@@ -36,7 +49,12 @@ def _run_jobs(jobs: Sequence[Job], workers: int, progress: bool) -> dict[Any, An
                 bar.update()
             return out
         ctx = multiprocessing.get_context("spawn")  # no forking of a threaded parent
-        ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=init_worker)
+        ex = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=ctx,
+            initializer=_init_worker,
+            initargs=(from_main_thread(),),
+        )
         try:
             with no_sigint_in_workers():
                 futures = {ex.submit(fn, *args): key for key, fn, args in jobs}
@@ -55,14 +73,4 @@ def _run_jobs(jobs: Sequence[Job], workers: int, progress: bool) -> dict[Any, An
 
 def _stop(pool: ProcessPoolExecutor) -> None:
     """Cancel the jobs not started and end the workers now, not after their current job."""
-    # The pool's processes are private, but Python < 3.14 has no public way to end them.
-    workers = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in workers:
-        process.terminate()
-    for process in workers:
-        process.join(timeout=5)
-    # the pool's manager thread sees its workers gone and ends; joining it here
-    # keeps its exit hook from writing to a closed pipe at interpreter exit
-    # ("Exception ignored ... _python_exit" on stderr after a signal)
-    pool.shutdown(wait=True)
+    stop_pool(pool)

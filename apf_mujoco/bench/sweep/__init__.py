@@ -36,7 +36,11 @@ stopped. An incomplete last line (from a write cut short) is dropped and that
 world run again. Rows of the same mode written with other settings (cases per
 world, optimum, time limit, rules, switched-off mechanisms) are never mixed
 with new ones: :class:`SweepError` naming the setting. A file locked by
-another sweep is refused too.
+another sweep is refused too, and so is a line that is no sweep row (naming
+the file, the line and the field). A write that fails (a full disk) is cut
+back off the file, which so ends at its last complete line: the
+:class:`~apf_mujoco.output.WriteError` names the file (exit status 2 on the
+command line) and the same sweep resumes once there is room.
 
 Seeds are half-open ranges, as Python's ``range``: ``--seeds 0:10`` is seeds
 0..9, so consecutive ranges (``0:10``, ``10:20``) never overlap. ``--shard
@@ -46,7 +50,9 @@ depends on nothing but its key and N -- not on the order of the options nor on
 the rest of the grid, so a grid extended later (more seeds) keeps every
 world's shard -- the N shards are disjoint and together the whole grid, and
 each gets about 1/N of every family, size and planner (a hash, so the shares
-vary by a few worlds).
+vary by a few worlds). A shard's worlds are picked as the grid is enumerated
+(the whole grid is never held), and a grid of more than :data:`MAX_WORLDS`
+worlds is refused before any is made.
 
 Executors (results are the same whichever runs them, apart from timings --
 :data:`TIMING_KEYS`, :func:`comparable`): in this process (``jobs=1``), a local
@@ -90,6 +96,7 @@ from apf_mujoco.bench.sweep.executors import Job as Job
 from apf_mujoco.bench.sweep.grid import MAX_MOVERS as MAX_MOVERS
 from apf_mujoco.bench.sweep.grid import MAX_SEEDS as MAX_SEEDS
 from apf_mujoco.bench.sweep.grid import MAX_SHARDS as MAX_SHARDS
+from apf_mujoco.bench.sweep.grid import MAX_WORLDS as MAX_WORLDS
 from apf_mujoco.bench.sweep.grid import (
     MODES,
     OPTIMUM_METHODS,

@@ -35,6 +35,7 @@ from apf_mujoco.bench.sweep.summary import summary_markdown
 from apf_mujoco.output import (
     PLOT_FORMATS,
     Interrupted,
+    WriteError,
     atomic_path,
     check_distinct,
     check_writable,
@@ -49,7 +50,9 @@ SWEEP_EPILOG = (
     "Seeds are half-open (A:B is A..B-1). Each finished world is appended to --out as "
     "one JSON line; rerunning the same command skips the worlds already there, so an "
     "interrupted sweep resumes. Exit status: 0 when every world of the grid (shard) is "
-    "in --out, whatever its cases' outcome; 2 for a bad option or output (one message); "
+    "in --out, whatever its cases' outcome; 2 for a bad option or output (one message), "
+    "also when --out cannot be written (a full disk: the line cut short is cut off, so "
+    "--out keeps its complete lines and the same command resumes once there is room); "
     "128 + the signal number when interrupted (130 for Ctrl-C), the lines written kept."
 )
 
@@ -236,7 +239,10 @@ def _add_summary_parser(sub: Any, kw: Mapping[str, Any]) -> None:
         help="summarise sweep JSON-lines files as Markdown tables (and a figure)",
         description="Summarise the rows of sweep files (shards may be given together) per "
         "mode, family, size, planner and knowledge level, as Markdown on stdout.",
-        epilog="Exit status: 0 when done, 2 for a bad file or option (one message).",
+        epilog="Exit status: 0 when done, 2 for a bad file or option (one message): a "
+        "file that is not a regular file, a line that is no sweep row (naming the file, the "
+        "line and the field), rows of one mode with different settings, --plot without rows, "
+        "an output that cannot be written.",
         **kw,
     )
     su.add_argument("files", nargs="+", metavar="FILE.jsonl", help="sweep output(s)")
@@ -276,7 +282,14 @@ def _error(err: SweepError) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """``apf-mujoco sweep``: run the grid's missing worlds, print the summary."""
+    """``apf-mujoco sweep``: run the grid's missing worlds, print the summary.
+
+    Exit status (:data:`SWEEP_EPILOG`): 0 when every world is in ``--out``; 2
+    for a bad option or output, and for an output that cannot be written (a
+    full disk: one line naming the file and the reason; the file keeps its
+    complete lines, so the same command resumes); 128 + the signal number when
+    interrupted.
+    """
     from tqdm import tqdm
 
     bar = None
@@ -309,6 +322,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         report = run_sweep(config, args.out, jobs=args.jobs, ray=args.ray, progress=progress)
     except SweepError as err:
         return _error(err)
+    except WriteError as err:  # a full disk: the line cut short was cut off again
+        print(
+            f"error: {' '.join(str(err).split())}; {args.out} keeps its complete lines "
+            f"({state['written']} new world(s)); make room and run the same command again "
+            "to resume",
+            file=sys.stderr,
+        )
+        return 2
     except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM/SIGHUP (Interrupted)
         remove_temps()
         how = f" by {err.name}" if isinstance(err, Interrupted) else ""
@@ -339,7 +360,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep_summary(args: argparse.Namespace) -> int:
-    """``apf-mujoco sweep-summary``: Markdown tables (and a figure) of sweep files."""
+    """``apf-mujoco sweep-summary``: Markdown tables (and a figure) of sweep files.
+
+    Exit status: 0 when done; 2 (one line) for a bad file (not a regular file,
+    a line that is no sweep row, rows of one mode with different settings), a
+    bad option, ``--plot`` without any row to draw, or an output that cannot be
+    written.
+    """
     try:
         outputs = [(f"--{flag}", getattr(args, flag)) for flag in ("md", "plot")]
         outputs = [(what, p) for what, p in outputs if p is not None]
@@ -354,12 +381,17 @@ def cmd_sweep_summary(args: argparse.Namespace) -> int:
             check_writable(p, what)
         check_distinct(outputs, [("sweep file", f) for f in args.files])
         rows, notes = read_rows(args.files, "sweep-summary")
+        if args.plot and not rows:
+            raise SweepError("--plot", f"no sweep rows to draw in {', '.join(args.files)}")
     except SweepError as err:
         return _error(err)
     text = summary_markdown(rows, notes)
     print(text, end="")
     if args.plot:
-        plot_summary(rows, args.plot)
+        try:
+            plot_summary(rows, args.plot)
+        except SweepError as err:
+            return _error(err)
         print(f"plot written to {args.plot}")
     if args.md:
         with atomic_path(args.md, "--md") as tmp:

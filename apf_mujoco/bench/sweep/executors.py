@@ -20,14 +20,21 @@ from collections.abc import Iterable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any
 
-from apf_mujoco.bench._cli import no_sigint_in_workers
+from apf_mujoco.bench._cli import (
+    end_with_parent,
+    from_main_thread,
+    no_sigint_in_workers,
+    stop_pool,
+)
 from apf_mujoco.bench.sweep.grid import SweepError, WorldKey
 from apf_mujoco.bench.sweep.world import run_world
 from apf_mujoco.output import SIGNALS
 
 
-def _worker_init() -> None:
-    """A pool worker ignores Ctrl-C (the parent stops the pool)."""
+def _worker_init(pdeathsig: bool = True) -> None:
+    """A pool worker ends with its parent (even a ``kill -9`` of it) and ignores
+    Ctrl-C (the parent stops the pool)."""
+    end_with_parent(pdeathsig=pdeathsig)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -50,13 +57,19 @@ class InProcess:
 
 class LocalPool:
     """A local process pool of ``jobs`` workers (spawned, so no thread is forked);
-    at most ``2 * jobs`` worlds are handed out at a time."""
+    at most ``2 * jobs`` worlds are handed out at a time. The workers end with
+    this process, however it ends (:func:`~apf_mujoco.bench._cli.end_with_parent`)."""
 
     def __init__(self, jobs: int) -> None:
         self.name = f"local pool of {jobs}"
         self.window = 2 * jobs
         ctx = multiprocessing.get_context("spawn")
-        self.pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
+        self.pool = ProcessPoolExecutor(
+            max_workers=jobs,
+            mp_context=ctx,
+            initializer=_worker_init,
+            initargs=(from_main_thread(),),
+        )
         self.pending: set[Future] = set()
 
     def results(self, jobs: Iterable[Job]) -> Iterator[dict[str, Any]]:
@@ -83,14 +96,7 @@ class LocalPool:
         if not abort:
             self.pool.shutdown()
             return
-        # The pool's processes are private, but Python < 3.14 has no public way to end them.
-        workers = list((getattr(self.pool, "_processes", None) or {}).values())
-        self.pool.shutdown(wait=False, cancel_futures=True)
-        for process in workers:
-            process.terminate()
-        for process in workers:
-            process.join(timeout=5)
-        self.pool.shutdown(wait=True)  # the manager thread sees its workers gone and ends
+        stop_pool(self.pool)
 
 
 class RayCluster:

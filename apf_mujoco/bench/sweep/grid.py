@@ -5,14 +5,17 @@ planner, knowledge). Seeds are half-open ranges, as Python's ``range``
 (:func:`parse_seeds`); ``--shard i/N`` (:func:`parse_shard`) keeps the worlds
 whose key hashes to i modulo N (:meth:`WorldKey.shard`, a CRC-32 of the key's
 fields), so a world's shard depends on nothing but its key and N. A bad
-option is a :class:`SweepError` naming it.
+option is a :class:`SweepError` naming it; so is a grid of more than
+:data:`MAX_WORLDS` worlds (counted, not built). A shard's worlds are picked
+from the grid as it is enumerated, so the whole grid is never held.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -31,6 +34,9 @@ ROBOT_RADIUS = 0.2
 #: Most seeds in one sweep, most shards.
 MAX_SEEDS = 100_000
 MAX_SHARDS = 1_000_000
+#: Most worlds in the whole grid of one sweep (all shards): counted from the
+#: options before any world key is made; a shard's keys are made alone.
+MAX_WORLDS = 5_000_000
 #: The most moving cylinders per world (``--movers``).
 MAX_MOVERS = 20
 
@@ -70,7 +76,7 @@ class WorldKey(NamedTuple):
                 self.knowledge,
             )
         )
-        return zlib.crc32(text.encode()) % n
+        return zlib.crc32(text.encode()) % n  # as _shard_keys computes it, in parts
 
     def label(self) -> str:
         """``maze 20 m seed 3 improved-apf-rs known (plan)``."""
@@ -228,6 +234,7 @@ class SweepConfig:
                 f"{other!r} needs --mode run: plan mode plans on the whole static map, as "
                 "'apf-mujoco plan' does, so every knowledge level would give the known-map plan",
             )
+        self._check_grid_size()
         if self.mode == "run" and set(self.knowledge) - {"known"}:
             one_shot = [p for p in self.planners if p not in REPLANNERS]
             if one_shot:
@@ -237,6 +244,26 @@ class SweepConfig:
                     f"{', '.join(k for k in self.knowledge if k != 'known')} needs in run "
                     f"mode; replanning planners: {', '.join(REPLANNERS)}",
                 )
+
+    def grid_size(self) -> int:
+        """The worlds of the whole grid (all shards), counted without making them."""
+        a, b = self.seeds
+        return (b - a) * math.prod(
+            map(len, (self.families, self.sizes, self.planners, self.knowledge))
+        )
+
+    def _check_grid_size(self) -> None:
+        n = self.grid_size()
+        if n > MAX_WORLDS:
+            a, b = self.seeds
+            raise SweepError(
+                "--seeds",
+                f"the grid has {n} worlds ({b - a} seeds x {len(self.families)} families x "
+                f"{len(self.sizes)} sizes x {len(self.planners)} planners x "
+                f"{len(self.knowledge)} knowledge levels), more than the {MAX_WORLDS} of one "
+                "sweep; split it into sweeps of fewer seeds (consecutive --seeds ranges never "
+                "overlap) or fewer sizes or planners",
+            )
 
     def _check_movers(self) -> None:
         m = self.movers
@@ -264,27 +291,58 @@ class SweepConfig:
             out["movers"] = self.movers
         return out
 
+    def _order(self) -> tuple[list[str], list[float], list[str], list[str]]:
+        """Families, sizes, planners and knowledge levels in their canonical order."""
+        return (
+            [f for f in FAMILIES if f in self.families],
+            sorted(self.sizes),
+            [p for p in PLANNERS if p in self.planners],
+            [k for k in KNOWLEDGE_LEVELS if k in self.knowledge],
+        )
+
+    def _keys(self) -> Iterator[WorldKey]:
+        """Every world of the whole grid, made one by one in :meth:`grid` order."""
+        families, sizes, planners, knowledge = self._order()
+        for seed in range(*self.seeds):
+            for f in families:
+                for s in sizes:
+                    for p in planners:
+                        for k in knowledge:
+                            yield WorldKey(self.mode, f, s, seed, p, k)
+
     def grid(self) -> list[WorldKey]:
         """Every world of the whole grid (all shards), in the order they are run: seed,
         then family, size, planner and knowledge (each in its canonical order), so an
         interrupted sweep has every family of its first seeds."""
-        families = [f for f in FAMILIES if f in self.families]
-        planners = [p for p in PLANNERS if p in self.planners]
-        knowledge = [k for k in KNOWLEDGE_LEVELS if k in self.knowledge]
-        return [
-            WorldKey(self.mode, f, s, seed, p, k)
-            for seed in range(*self.seeds)
-            for f in families
-            for s in sorted(self.sizes)
-            for p in planners
-            for k in knowledge
-        ]
+        return list(self._keys())
 
     def worlds(self) -> list[WorldKey]:
-        """The worlds of this shard (:meth:`WorldKey.shard`), in :meth:`grid` order."""
+        """The worlds of this shard (:meth:`WorldKey.shard`), in :meth:`grid` order;
+        picked while the grid is enumerated, so only the shard is ever held."""
+        return list(self._shard_keys)
+
+    @functools.cached_property
+    def _shard_keys(self) -> tuple[WorldKey, ...]:
+        """This shard's worlds, made once (each world's shard found without its key)."""
         i, n = self.shard
-        grid = self.grid()
-        return grid if n == 1 else [k for k in grid if k.shard(n) == i]
+        if n == 1:
+            return tuple(self._keys())
+        families, sizes, planners, knowledge = self._order()
+        # WorldKey.shard's CRC-32, in parts: the text up to the seed once per family and
+        # size, the rest once per planner and knowledge level (crc32 is incremental)
+        heads = [
+            (f, s, zlib.crc32(f"{self.mode}|{f}|{s!r}|".encode())) for f in families for s in sizes
+        ]
+        tails = [(p, k, f"|{p}|{k}".encode()) for p in planners for k in knowledge]
+        out = []
+        for seed in range(*self.seeds):
+            digits = str(seed).encode()
+            for f, s, head in heads:
+                crc = zlib.crc32(digits, head)
+                for p, k, tail in tails:
+                    if zlib.crc32(tail, crc) % n == i:
+                        out.append(WorldKey(self.mode, f, s, seed, p, k))
+        return tuple(out)
 
 
 def _pair_of_ints(option: str, value: Any) -> tuple[int, int]:

@@ -54,9 +54,11 @@ MAX_CASES = 1_000
 MAX_PATH_POINTS = 10_000
 #: Longest ``time_limit`` of a case (simulated seconds): one hour.
 MAX_TIME_LIMIT = 3600.0
-#: Largest integer ``tuning`` value, and largest ``tuning.narrower_walls``.
+#: Largest integer ``tuning`` value, largest ``tuning.narrower_walls``, and largest
+#: ``tuning.geodesic_max_cells`` (a grid of 4 000 000 cells takes some 150 MB).
 MAX_TUNING_INT = 1_000_000
 MAX_NARROWER_WALLS = 16
+MAX_GEODESIC_CELLS = 4_000_000
 
 #: The top-level keys: required, then optional.
 _TOP_REQUIRED = ("format", "name", "world", "cases")

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from apf_mujoco.planning.mechanisms import MECHANISMS, unknown_mechanisms
 from apf_mujoco.planning.scenario.errors import _describe, _short
 from apf_mujoco.planning.scenario.limits import (
+    MAX_GEODESIC_CELLS,
     MAX_MAGNITUDE,
     MAX_NARROWER_WALLS,
     MAX_TUNING_INT,
@@ -170,7 +171,10 @@ class Tuning:
             if f.type in ("int", int):
                 if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                     raise TuningError(f"{name}: must be an integer >= 1, got {_short(v)}")
-                top = MAX_NARROWER_WALLS if f.name == "narrower_walls" else MAX_TUNING_INT
+                top = {
+                    "narrower_walls": MAX_NARROWER_WALLS,
+                    "geodesic_max_cells": MAX_GEODESIC_CELLS,
+                }.get(f.name, MAX_TUNING_INT)
                 if v > top:
                     raise TuningError(f"{name}: must be an integer <= {top}, got {_short(v)}")
                 continue

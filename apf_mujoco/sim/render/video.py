@@ -27,6 +27,7 @@ from apf_mujoco.output import (
     check_fps,
     check_frame_size,
     output_format,
+    raise_if_interrupted,
     signals_deferred,
 )
 from apf_mujoco.sim.render.errors import RenderError
@@ -48,9 +49,11 @@ class VideoWriter:
     The frame size is taken from the first frame (even sides within
     :data:`~apf_mujoco.output.VIDEO_SIDE`); every later frame must have it too.
     ffmpeg runs in a session of its own (a Ctrl-C in the terminal reaches only
-    us; we end it) and its exit status is checked: a video ffmpeg could not
-    finish (a full disk: "Error writing trailer") is a
-    :class:`~apf_mujoco.output.WriteError` and never replaces ``path``.
+    us; we end it), started and registered before a signal can act
+    (:func:`~apf_mujoco.output.signals_deferred`), and its exit status is
+    checked: a video ffmpeg could not finish (a full disk: "Error writing
+    trailer") is a :class:`~apf_mujoco.output.WriteError` and never replaces
+    ``path``.
     """
 
     def __init__(self, path: str | os.PathLike, fps: int = 30) -> None:
@@ -127,7 +130,12 @@ class VideoWriter:
         return WriteError("--video", self.label, f"ffmpeg failed: {reason}")
 
     def append(self, frame: np.ndarray) -> None:
-        """Add one RGB frame, shape (height, width, 3), uint8."""
+        """Add one RGB frame, shape (height, width, 3), uint8.
+
+        :class:`~apf_mujoco.output.Interrupted` when a signal arrived before (its
+        first :class:`~apf_mujoco.output.Interrupted` may have been lost in the
+        renderer's libraries, which turn errors into others or swallow them)."""
+        raise_if_interrupted()
         if self._file is None:
             raise ValueError(f"{self.label}: the video is closed")
         frame = np.ascontiguousarray(frame, dtype=np.uint8)
