@@ -324,3 +324,23 @@ def test_a_short_seeded_fuzz_run_finds_nothing():
         assert fuzz.main(["--cases", "150", "--seed", "7", "--quiet"]) == 0
     finally:
         sys.modules.pop("fuzz_inputs", None)
+
+
+def test_a_full_disk_outside_any_command_is_one_line(monkeypatch, capsys):
+    """A full disk where no command handles it (numba saving a freshly compiled
+    kernel, found by scripts/fuzz_inputs.py with a cold cache): one line naming
+    the file and what to do, exit 1, no traceback."""
+    import errno
+
+    import apf_mujoco.cli.plan as plan_cmd
+    from apf_mujoco.cli import main
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", "cache/_search.nbi")
+
+    monkeypatch.setattr(plan_cmd, "plan_case", full)
+    assert main(["plan", "traps", "--case", "u-trap"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("error: No space left on device (cache/_search.nbi)")
+    assert "NUMBA_CACHE_DIR" in err

@@ -167,7 +167,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     complete and the command ends with its own status (0, or 1 for a failed
     case). Called as the program (``argv`` None), the signals stay ignored from
     then until the process has exited, so none can kill it with the default
-    action once its outcome is decided.
+    action once its outcome is decided. An operating-system error that no
+    command handles (a full disk while numba saves a compiled kernel) is one
+    line and exit 1.
     """
     try:
         with signals_raise(until_exit=argv is None):
@@ -181,6 +183,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         remove_temps()
         print("error: interrupted; no output written", file=sys.stderr)
         return 130
+    except OSError as e:  # the machine, not the input: a full disk, a cache not writable
+        remove_temps()
+        print(f"error: {_os_error(e)}; no output written", file=sys.stderr)
+        return 1
+
+
+def _os_error(e: OSError) -> str:
+    """One line for an operating-system error that reached the top: what failed,
+    on which file, and (a full disk or quota) where the compiled kernels go."""
+    import errno
+
+    what = e.strerror or type(e).__name__
+    where = f" ({e.filename})" if e.filename else ""
+    hint = ""
+    if e.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        hint = " -- make room (the compiled kernels are cached under NUMBA_CACHE_DIR)"
+    return f"{what}{where}{hint}"
 
 
 def _main(argv: Sequence[str] | None) -> int:
