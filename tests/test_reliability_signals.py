@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pytest
 from processes import alive
+from processes import children as _children
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
@@ -218,18 +219,6 @@ def test_ctrl_c_during_the_start_up_imports_is_one_line(how, tmp_path, monkeypat
 
 
 # ------------------------------------------------------------------ pool workers
-
-
-def _children(pid: int) -> set[int]:
-    out = set()
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.add(int(stat.parent.name))
-    return out
 
 
 def _wait_until(ready, what: str, limit: float = LIMIT_S) -> None:

@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 from conftest import scenario_path
 from processes import alive
+from processes import children as _children
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 
@@ -48,19 +49,6 @@ def _default_signals() -> None:
     the CLI keeps a signal ignored that it finds ignored)."""
     for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(s, signal.SIG_DFL)
-
-
-def _children(pid: int) -> set[int]:
-    """Processes whose parent is ``pid`` (Linux /proc; empty elsewhere)."""
-    out = set()
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            out.add(int(stat.parent.name))
-    return out
 
 
 #: Seconds to wait for an event: a cold compile cache on a loaded machine takes minutes.

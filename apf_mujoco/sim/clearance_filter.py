@@ -143,7 +143,8 @@ def sensed_clearances(
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     rel = p - pts
     d = np.hypot(rel[:, 0], rel[:, 1])
-    near = (d * between_rays_factor(ray_spacing) - radius <= SENSED_FILTER_REACH) & (d > 1e-9)
+    factor = between_rays_factor(ray_spacing)
+    near = (d * factor - radius <= SENSED_FILTER_REACH) & (d > 1e-9)
     if not near.any():
         return np.zeros(0), np.zeros((0, 2))
     rel, d = rel[near], d[near]
@@ -155,7 +156,7 @@ def sensed_clearances(
     order = np.lexsort((d, sector))
     first = np.concatenate([[True], sector[order][1:] != sector[order][:-1]])
     keep = order[first]
-    return d[keep] * between_rays_factor(ray_spacing) - radius, rel[keep] / d[keep, None]
+    return d[keep] * factor - radius, rel[keep] / d[keep, None]
 
 
 def moving_clearances(
