@@ -5,7 +5,8 @@ the old file or none. The checks here run before any work, so a command with a
 bad output path, format or size fails at once with one message:
 
 * :func:`output_format` -- the file's extension names a format we can write
-  (:data:`PLOT_FORMATS`, :data:`VIDEO_FORMATS`, :data:`JSON_FORMATS`);
+  (:data:`PLOT_FORMATS`, :data:`VIDEO_FORMATS`, :data:`JSON_FORMATS`,
+  :data:`PATH_FORMATS`);
 * :func:`check_frame_size` and :func:`check_fps` -- video settings within
   :data:`VIDEO_SIDE` and :data:`VIDEO_FPS`;
 * :func:`check_writable` -- a file can be created there (a path ending in ``/``
@@ -54,6 +55,7 @@ from typing import Any
 
 __all__ = [
     "JSON_FORMATS",
+    "PATH_FORMATS",
     "PLOT_FORMATS",
     "VIDEO_FORMATS",
     "VIDEO_FPS",
@@ -93,6 +95,8 @@ PLOT_FORMATS: dict[str, str] = {
 VIDEO_FORMATS: dict[str, str] = {".mp4": "mp4"}
 #: Result-file extensions.
 JSON_FORMATS: dict[str, str] = {".json": "json"}
+#: Path-file extensions (``--path-out``): a ROS ``nav_msgs/Path`` as YAML, or CSV.
+PATH_FORMATS: dict[str, str] = {".yaml": "yaml", ".yml": "yaml", ".csv": "csv"}
 #: Smallest and largest video width or height in pixels. Both must be even: H.264 in
 #: yuv420p stores colour per 2x2 pixels. The encoder pads to its 16-pixel macro-blocks
 #: itself (and crops on playback), so no size is ever rescaled.

@@ -4,13 +4,14 @@
 #   1. scripts/setup.sh: .venv with the package (editable) and its [dev] extras
 #   2. ruff check, ruff format --check
 #   3. pytest in .venv
-#   4. pytest again in .venv-np2: Python 3.12 (else 3.13) with numpy 2
-#      (extremitypathfinder 2.8 needs numpy >= 2.3 there; 2.7 pins numpy < 2
+#   4. pytest again in .venv-np2, less the tests marked single_env (processes,
+#      signals, files, parsing: tests/conftest.py): Python 3.12 (else 3.13)
+#      with numpy 2 (extremitypathfinder 2.8 needs numpy >= 2.3 there; 2.7 pins numpy < 2
 #      on Python < 3.12). Without such a Python: the default one with the newest
 #      numpy its [dev] extras allow, and skipped when that is .venv's numpy.
 #   5. the wheel: built from a copy of the sources, installed with [video] into a
 #      fresh environment outside the repository, then from an empty folder
-#      `apf-mujoco run paper_like --case c1` with --json and with --video.
+#      `apf-mujoco run paper_like --case c1 --json r.json --video c1.mp4`.
 #
 # .venv-np2 and the wheel's environment are installed in the background while
 # step 3 runs; the test runs themselves go one after the other (some tests
@@ -129,7 +130,9 @@ numpy2_tests() {
   if [ "$np_main" = "$np_second" ]; then
     echo "test: SKIPPED the second pytest run: numpy $np_second is .venv's too"
   else
-    run_pytest .venv-np2/bin/python -p no:cacheprovider "$@"
+    # The tests marked single_env (processes, signals, files, parsing: see
+    # tests/conftest.py) ran in step 3 and are not run again here.
+    run_pytest .venv-np2/bin/python -p no:cacheprovider -m "not single_env" "$@"
   fi
 }
 
@@ -154,7 +157,9 @@ assert not peers.ompl_available()
 assert "scipy" not in sys.modules, "the core imported scipy"
 print(f"test: wheel: robot model {Path(*DEFAULT_ROBOT_XML.parts[-3:])} found, bench imports")
 EOF
-  "$venv/bin/apf-mujoco" run paper_like --case c1 --json r.json
+  # one run writes both (each run of a fresh install compiles the kernels first)
+  "$venv/bin/apf-mujoco" run paper_like --case c1 --json r.json --video c1.mp4 \
+    --width 320 --height 240 --fps 10
   "$venv/bin/python" - <<'EOF'
 import json
 
@@ -163,7 +168,6 @@ rows = rows if isinstance(rows, list) else [rows]
 assert rows and all(r.get("success") is True for r in rows), rows
 print(f"test: wheel: r.json: {len(rows)} run(s), success")
 EOF
-  "$venv/bin/apf-mujoco" run paper_like --case c1 --video c1.mp4
   "$venv/bin/python" - <<'EOF'
 import os
 

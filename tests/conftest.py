@@ -127,3 +127,37 @@ def traps() -> Scenario:
 @pytest.fixture(scope="session")
 def dynamic() -> Scenario:
     return example_scenario("dynamic")
+
+
+#: Test modules that run in one environment only (``.venv``), marked
+#: ``single_env``: they check processes, signals, files, the command line's
+#: plumbing and input parsing, which the second numpy does not reach; every
+#: numerical path they drive is also run by tests outside this set, which
+#: ``scripts/test.sh`` runs again in ``.venv-np2`` (with ``-m "not single_env"``).
+SINGLE_ENV_MODULES = frozenset(
+    {
+        "test_cli_options.py",
+        "test_fuzz_scenario.py",
+        "test_outputs_safety.py",
+        "test_reliability_inputs.py",
+        "test_reliability_signals.py",
+        "test_reproduce.py",
+        "test_scenario_limits.py",
+        "test_signals.py",
+        "test_sweep.py",
+        "test_sweep_scenarios.py",
+        "test_viewer.py",
+    }
+)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line(
+        "markers", "single_env: run in .venv only (processes, files, signals, parsing)"
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if item.path.name in SINGLE_ENV_MODULES:
+            item.add_marker(pytest.mark.single_env)

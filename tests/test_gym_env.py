@@ -80,16 +80,18 @@ def test_spaces_and_observation_layout():
     assert obs in env.observation_space
     case = scn.case("c3")
     vec = obs["observation"]
-    np.testing.assert_array_equal(vec[:2], case.start)
-    np.testing.assert_array_equal(obs["achieved_goal"], case.start)
-    np.testing.assert_array_equal(obs["desired_goal"], case.goal)
+    f32 = np.float32  # the spaces are float32, as Gymnasium-Robotics' PointMaze
+    assert vec.dtype == obs["achieved_goal"].dtype == obs["desired_goal"].dtype == f32
+    np.testing.assert_array_equal(vec[:2], f32(case.start))
+    np.testing.assert_array_equal(obs["achieved_goal"], f32(case.start))
+    np.testing.assert_array_equal(obs["desired_goal"], f32(case.goal))
     assert vec[2] == 0.0 and vec[3:5].tolist() == [0.0, 0.0]  # at rest, facing +x
     ranges = vec[5:]
     hits = env.scene.rangefinder_distances()
     # a ray that hits nothing reads the sensing range; hits read their distance
     assert np.isinf(hits).any() and np.isfinite(hits).any()
-    np.testing.assert_array_equal(ranges[np.isinf(hits)], scn.sensing.range)
-    np.testing.assert_array_equal(ranges[np.isfinite(hits)], hits[np.isfinite(hits)])
+    np.testing.assert_array_equal(ranges[np.isinf(hits)], f32(scn.sensing.range))
+    np.testing.assert_array_equal(ranges[np.isfinite(hits)], f32(hits[np.isfinite(hits)]))
     assert info["case"] == "c3" and info["scenario"] == scn.name and not info["is_success"]
 
 
@@ -115,7 +117,8 @@ def test_expert_reaches_the_goal_as_run_episode_does(scn_name, case_name):
     assert policy.replanning == (scn_name != "paper_like")
     # the same commands: the same driven path, control step by control step
     assert path.shape == np.array(res.path).shape
-    np.testing.assert_allclose(path, res.path, rtol=0.0, atol=1e-9)
+    # (the observations are float32: the float64 path, rounded, exactly)
+    np.testing.assert_array_equal(path, np.asarray(res.path, dtype=np.float32))
     assert info["sim_time"] == pytest.approx(res.sim_time_s)
 
 
@@ -140,7 +143,8 @@ def test_expert_notices_a_new_episode_and_answers_once_per_step():
     obs, *_ = env.step(policy(obs))
     policy.reset()
     policy(obs)
-    np.testing.assert_array_equal(policy.plan.path[0], obs["achieved_goal"])
+    # planned from the robot's float64 state, which the float32 observation rounds
+    np.testing.assert_array_equal(np.float32(policy.plan.path[0]), obs["achieved_goal"])
 
 
 def test_expert_needs_an_omninav_env():
@@ -173,7 +177,7 @@ def test_same_seed_same_observations_and_the_jitter_uses_the_seed():
     assert not np.array_equal(obs_a[0]["achieved_goal"], obs_c[0]["achieved_goal"])
     # the robot starts at the jittered start, within the jitter of the case's own
     own = scn.case(case_a.name)
-    np.testing.assert_array_equal(obs_a[0]["achieved_goal"], case_a.start)
+    np.testing.assert_array_equal(obs_a[0]["achieved_goal"], np.float32(case_a.start))
     assert case_a.start != own.start and case_a.goal != own.goal
     assert np.abs(np.subtract(case_a.start, own.start)).max() <= 0.3
     assert np.abs(np.subtract(case_a.goal, own.goal)).max() <= 0.3
@@ -192,7 +196,7 @@ def test_jittered_episodes_are_still_reached_by_the_expert():
         path, ret, info, terminated, _ = _drive(env, policy, seed=seed)
         assert terminated
         assert info["is_success"] and not info["collision"] and ret == 1.0
-        np.testing.assert_array_equal(path[0], env.case.start)
+        np.testing.assert_array_equal(path[0], np.float32(env.case.start))
         assert env.case.start != example_scenario("paper_like").case("c5").start
 
 
@@ -252,7 +256,7 @@ def test_bad_reset_options_are_value_errors_naming_the_field(tmp_path, options, 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"reward_type": "shaped"}, r"reward_type: must be one of 'sparse', 'dense'"),
+        ({"reward_type": "smooth"}, r"reward_type: must be one of 'sparse', 'dense', 'shaped'"),
         ({"case": "c99"}, r"case: scenario 'paper-like' has no case named 'c99'"),
         ({"scenario": 42}, r"scenario: expected a scenario file"),
         ({"render_mode": "human"}, r"render_mode: must be None or 'rgb_array'"),

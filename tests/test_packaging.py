@@ -28,7 +28,7 @@ NOT_CORE = (
     "ray",
 )
 #: Exactly what planning and simulation need (distribution names).
-CORE = {"mujoco", "numpy", "numba", "shapely", "pyyaml", "tqdm", "imageio"}
+CORE = {"mujoco", "numpy", "numba", "shapely", "pyyaml", "tqdm", "imageio", "pillow"}
 
 # Imports `modules` in a fresh interpreter where the NOT_CORE modules cannot be
 # imported (as in a core install), and prints which of them our code asked for

@@ -866,11 +866,18 @@ def test_loaded_moving_obstacle_starts_at_path_start() -> None:
     assert mover.shape_at(7.0 / 0.3).center == pytest.approx((7.0, 5.5))
 
 
+#: Where docs/SCENARIO.md's own section starts: the contract's text is all before it.
+EXTENSIONS_MARK = "\n---\n\n## Our extensions\n"
+
+
 def test_docs_scenario_format_is_the_contract() -> None:
-    """docs/SCENARIO.md is the contract's text, for readers of a clone without ../shared."""
+    """docs/SCENARIO.md is the contract's text, for readers of a clone without ../shared,
+    then (after a rule) the section "Our extensions"."""
     ours = Path(__file__).resolve().parents[1] / "docs" / "SCENARIO.md"
-    assert ours.read_text(encoding="utf-8").startswith("# Scenario file format (v1)")
+    text = ours.read_text(encoding="utf-8")
+    assert text.startswith("# Scenario file format (v1)")
+    assert text.count(EXTENSIONS_MARK) == 1 and "`world.origin`" in text.split(EXTENSIONS_MARK)[1]
     contract = Path(__file__).resolve().parents[2] / "shared" / "SCENARIO.md"
     if not contract.exists():
         pytest.skip("no ../shared/SCENARIO.md beside the repository to compare with")
-    assert ours.read_text(encoding="utf-8") == contract.read_text(encoding="utf-8")
+    assert text.split(EXTENSIONS_MARK)[0] == contract.read_text(encoding="utf-8")

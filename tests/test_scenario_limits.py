@@ -472,7 +472,7 @@ def _seed_texts() -> list[tuple[str, str]]:
     ]
     texts = [(p.name, p.read_text(encoding="utf-8")) for p in files]
     texts.append(
-        ("exponents", "params: {a: 1e3, b: -2.5E-05, c: 1_000, d: 0x1F, e: .inf, f: ~, g: yes}")
+        ("exponents", "params: {a: 1e3, b: -2.5E-05, c: 1000, d: 0x1F, e: .inf, f: ~, g: yes}")
     )
     texts.append(("merge", "world: &x {a: 1}\nrobot: {<<: *x, b: 2}\ncases: [*x, *x]\n"))
     texts.append(("json", json.dumps({"format": 1, "name": [1e-05, True, None, "s"]})))

@@ -23,13 +23,16 @@ lives in a module of its own (:mod:`~apf_mujoco.cli.plan`,
 ``sweep-summary`` come from :func:`apf_mujoco.bench.sweep.add_sweep_commands`),
 the shared parser pieces in :mod:`~apf_mujoco.cli.parsing`, the checks made
 before any work in :mod:`~apf_mujoco.cli.checks`, the results table, the
-``--json`` file and the exit status in :mod:`~apf_mujoco.cli.results`.
+``--json`` file and the exit status in :mod:`~apf_mujoco.cli.results`, and
+``--case`` coordinates, ``--frame map`` and ``--path-out`` in
+:mod:`~apf_mujoco.cli.map_frame`.
 """
 
 from __future__ import annotations
 
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -82,7 +85,7 @@ _EXPORTS = {
 }  # fmt: skip
 _LAZY = {name: module for module, names in _EXPORTS.items() for name in names}
 #: The sub-modules, loaded on first use as well (``apf_mujoco.cli.plan``).
-_SUBMODULES = ("checks", "import_map", "parsing", "plan", "results", "run")
+_SUBMODULES = ("checks", "import_map", "map_frame", "parsing", "plan", "results", "run")
 
 
 def __getattr__(name: str) -> Any:
@@ -172,7 +175,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     line and exit 1.
     """
     try:
-        with signals_raise(until_exit=argv is None):
+        with signals_raise(until_exit=argv is None), warnings.catch_warnings():
+            warnings.showwarning = _one_line_warning
             status = _main(argv)
             interruption_reported(status)  # sweep, reproduce: their own message
             return status
@@ -187,6 +191,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         remove_temps()
         print(f"error: {_os_error(e)}; no output written", file=sys.stderr)
         return 1
+
+
+def _one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: Any = None,
+    line: str | None = None,
+) -> None:
+    """A warning as one line on stderr, ``warning: FILE:LINE: Category: message``
+    (Python's own format quotes the source line below it)."""
+    text = " ".join(str(message).split())
+    print(f"warning: {filename}:{lineno}: {category.__name__}: {text}", file=sys.stderr)
 
 
 def _os_error(e: OSError) -> str:

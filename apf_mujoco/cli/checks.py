@@ -13,6 +13,7 @@ from apf_mujoco.cli.parsing import UsageError, _one_line
 from apf_mujoco.extras import require
 from apf_mujoco.output import (
     JSON_FORMATS,
+    PATH_FORMATS,
     PLOT_FORMATS,
     VIDEO_FORMATS,
     check_distinct,
@@ -23,11 +24,13 @@ from apf_mujoco.output import (
 
 def _check_options(args: argparse.Namespace) -> None:
     """Formats (by extension) and extras of the outputs asked for; nothing is loaded yet."""
-    for flag in ("json", "plot", "video"):
+    for flag in ("json", "plot", "video", "path_out"):
         if getattr(args, flag, None) == "":
-            raise UsageError(f"--{flag}: empty path")
+            raise UsageError(f"--{flag.replace('_', '-')}: empty path")
     if args.json:
         output_format(args.json, JSON_FORMATS, "--json")
+    if getattr(args, "path_out", None):
+        output_format(args.path_out, PATH_FORMATS, "--path-out")
     if args.plot:
         output_format(args.plot, PLOT_FORMATS, "--plot")
         require("matplotlib", "plot", "--plot")
@@ -61,11 +64,15 @@ def _input_file(scenario_arg: str) -> Path:
     return p
 
 
-def _check_outputs(args: argparse.Namespace, videos: Sequence[str] = ()) -> None:
-    """Every output is writable, none is the scenario input or another output."""
+def _check_outputs(
+    args: argparse.Namespace, videos: Sequence[str] = (), paths: Sequence[str] = ()
+) -> None:
+    """Every output (``videos`` and ``--path-out`` ``paths`` per case) is writable,
+    none is the scenario input or another output."""
     outputs = [(f"--{flag}", getattr(args, flag)) for flag in ("json", "plot")]
     outputs = [(what, p) for what, p in outputs if p]
     outputs += [("--video", v) for v in videos]
+    outputs += [("--path-out", p) for p in paths]
     check_distinct(outputs, [("scenario input", _input_file(args.scenario))])
     for what, p in outputs:
         check_writable(p, what)

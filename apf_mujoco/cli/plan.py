@@ -1,11 +1,18 @@
 """``apf-mujoco plan``: plan cases on the static map (geometry only, no MuJoCo),
-print a table and optionally write the results (JSON) and draw the plans."""
+print a table and optionally write the results (JSON), the paths (``--path-out``)
+and draw the plans; points in the world or the map frame (``--frame``)."""
 
 from __future__ import annotations
 
 import argparse
 
 from apf_mujoco.cli.checks import _check_options, _check_outputs, _switch_off
+from apf_mujoco.cli.map_frame import (
+    per_case_paths,
+    records_in_frame,
+    select_cases,
+    write_path_files,
+)
 from apf_mujoco.cli.parsing import PLANNER_HELP, add_case_command
 from apf_mujoco.cli.results import finish, print_table, write_results
 from apf_mujoco.output import staged
@@ -59,9 +66,11 @@ def _as_known(case):
 def cmd_plan(args: argparse.Namespace) -> int:
     _check_options(args)
     scenario = _switch_off(load_scenario(args.scenario), args.without, args.rules)
-    cases = scenario.select_cases(args.case)
-    _check_outputs(args)
+    scenario, cases = select_cases(scenario, args.case, args.frame)
+    path_files = per_case_paths(args.path_out, cases, "--path-out") if args.path_out else {}
+    _check_outputs(args, paths=list(path_files.values()))
     rows = plan_results(scenario, cases, args.planner)
+    rows = records_in_frame(rows, scenario, cases, args.frame)
     print_table(rows)
     written = []
     with staged():  # all outputs or none
@@ -78,6 +87,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         if args.json:
             records = [{k: v for k, v in r.items() if k != "_result"} for r in rows]
             write_results(args.json, records, written)
+        write_path_files(path_files, rows, written)
     return finish(written, rows)
 
 

@@ -1,16 +1,24 @@
 """``apf-mujoco run``: drive cases in MuJoCo (headless, or live in a viewer window),
 print a table and optionally record videos, draw the driven path and write the
-results (JSON); every output or none of them."""
+results (JSON) and the driven paths (``--path-out``); every output or none of
+them. ``--knowledge`` overrides every case's knowledge, ``--frame map`` reports
+points in the scenario's map frame."""
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
 from apf_mujoco.bench._cli import whole_number
 from apf_mujoco.cli.checks import _check_options, _check_outputs, _check_planner, _switch_off
+from apf_mujoco.cli.map_frame import (
+    per_case_path,
+    per_case_paths,
+    records_in_frame,
+    select_cases,
+    write_path_files,
+)
 from apf_mujoco.cli.parsing import (
     PLANNER_HELP,
     UsageError,
@@ -19,47 +27,23 @@ from apf_mujoco.cli.parsing import (
     add_case_command,
 )
 from apf_mujoco.cli.results import RUN_COLUMNS, finish, print_table, write_results
-from apf_mujoco.output import VIDEO_FORMATS, VIDEO_FPS, VIDEO_SIDE, safe_name, staged
+from apf_mujoco.output import VIDEO_FORMATS, VIDEO_FPS, VIDEO_SIDE, staged
 from apf_mujoco.planning.planners import PLANNERS
-from apf_mujoco.planning.scenario import load_scenario
+from apf_mujoco.planning.scenario import KNOWLEDGE_LEVELS, load_scenario
 
 #: ``run --camera`` choices (the names of apf_mujoco.sim.render.CAMERAS; no MuJoCo import).
 CAMERAS = ("top_down", "tracking")
 
 
 def _video_path(template: str, case_name: str, n_cases: int) -> str:
-    """``--video`` for one case: ``{case}`` is replaced; several cases get a suffix.
-
-    The case name is made safe first (:func:`~apf_mujoco.output.safe_name`), so
-    it never adds a folder nor leaves the one asked for (``../x`` becomes ``___x``).
-    """
-    name = safe_name(case_name)
-    if "{case}" in template:
-        return template.replace("{case}", name)
-    if n_cases == 1:
-        return template
-    p = Path(template)
-    return str(p.with_name(f"{p.stem}_{name}{p.suffix}"))
+    """``--video`` for one case: ``{case}`` is replaced; several cases get a suffix
+    (:func:`~apf_mujoco.cli.map_frame.per_case_path`)."""
+    return per_case_path(template, case_name, n_cases)
 
 
 def _video_paths(template: str, cases) -> dict[str, str]:
     """``--video`` per case name; :class:`UsageError` when two cases would share a file."""
-    videos: dict[str, str] = {}
-    by_path: dict[str, str] = {}
-    for c in cases:
-        path = _video_path(template, c.name, len(cases))
-        if path in by_path:
-            # only file-safe names can collide: the cases' own names are distinct, and
-            # '{case}' or the '_<case>' suffix puts each into its path
-            raise UsageError(
-                f"--video {template!r}: cases {by_path[path]!r} and {c.name!r} would both be "
-                f"recorded to {path!r}: both names are {safe_name(c.name)!r} once made "
-                "file-safe (characters outside A-Z a-z 0-9 . _ - become '_'); rename one "
-                "of the cases"
-            )
-        by_path[path] = c.name
-        videos[c.name] = path
-    return videos
+    return per_case_paths(template, cases, "--video", "recorded")
 
 
 def _drawing_options(args: argparse.Namespace) -> dict:
@@ -149,15 +133,17 @@ def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str
 def cmd_run(args: argparse.Namespace) -> int:
     _check_options(args)
     scenario = _switch_off(load_scenario(args.scenario), args.without, args.rules)
-    cases = scenario.select_cases(args.case)
+    scenario, cases = select_cases(scenario, args.case, args.frame, args.knowledge)
     _check_planner(scenario, cases, args.planner)
     videos = _video_paths(args.video, cases) if args.video else {}
-    _check_outputs(args, list(videos.values()))
+    path_files = per_case_paths(args.path_out, cases, "--path-out") if args.path_out else {}
+    _check_outputs(args, list(videos.values()), list(path_files.values()))
 
     written = []
-    with staged():  # every video, the plot and the JSON, or none of them
+    with staged():  # every video, the plot, the JSON and the paths, or none of them
         results = drive_cases(scenario, cases, args, videos)
         rows = [{**res.to_json_dict(), "tuning": scenario.tuning.as_dict()} for _, res in results]
+        rows = records_in_frame(rows, scenario, cases, args.frame)
         print_table(rows, RUN_COLUMNS, noun="target")
         written += [f"video written to {v}" for v in videos.values()]
         if args.plot:
@@ -176,6 +162,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             written.append(f"plot written to {args.plot}")
         if args.json:
             write_results(args.json, rows, written)
+        write_path_files(path_files, rows, written)
     return finish(written, rows)
 
 
@@ -196,6 +183,12 @@ def add_run_command(sub) -> None:
         planner_help=f"{PLANNER_HELP}; cases that replan every step (unknown or moving things) "
         f"accept {', '.join(REPLANNERS)}",
         plot_help="draw the first case's driven path",
+    )
+    ru.add_argument(
+        "--knowledge",
+        choices=KNOWLEDGE_LEVELS,
+        help="override the knowledge of every case run (SCENARIO.md: known, partial or "
+        "unknown; default: each case's own)",
     )
     _add_video_arguments(ru)
     _add_episode_arguments(ru)

@@ -17,8 +17,10 @@ to the action :func:`~apf_mujoco.sim.episode.run_episode` would command in that 
 So the env driven by the policy gives the commands ``run_episode`` gives: the same
 driven path, the same success (``tests/test_gym_env.py`` checks it).
 
-What it reads: from the observation, the robot position, the target and the
-rangefinder readings; from the env it is made from, what the robot knows beside
+What it reads: the robot position, the target and the rangefinder readings of the
+observation, in float64 (the observation is float32: the policy takes these values
+from the env's state, after checking that the observation's position is the robot's,
+so it commands exactly what ``run_episode`` commands); from the env, what the robot knows beside
 its sensors -- the scenario and the episode's case, the clock (``sim_time``), the
 ray directions of the ring, and the gaps to the obstacles of the case's a-priori
 map (all of them in a known world, moving ones where they are now; the static ones
@@ -135,21 +137,22 @@ class ApfPolicy:
         if scene is None:
             raise RuntimeError("reset the env before asking the policy for an action")
         obs = self._observation_vector(observation)
-        position = obs[:2].copy()
-        if not np.array_equal(position, scene.robot_xy()):
+        # The observation is float32; its float64 values are the env's own state.
+        position = scene.robot_xy()
+        if not np.array_equal(obs[:2].astype(np.float32), position.astype(np.float32)):
             raise ValueError(
                 "observation: its position is not where the env's robot is; pass the latest "
                 "observation of the env the policy was made from, unchanged by wrappers"
             )
-        target = np.asarray(observation["desired_goal"], dtype=np.float64).reshape(2).copy()
+        target = scene.target_xy()
         if self._episode != env.episode:
             self.reset()
         elif self._step == env.elapsed_steps:
             return self._action.copy()
 
-        # the rangefinder readings: the sensing range means nothing in range
-        distances = obs[5:].copy()
-        distances[distances >= env.sensing_range] = np.inf
+        # the rangefinder readings (the observation's, in float64): inf is nothing in range
+        distances = scene.rangefinder_distances()
+        distances[~(distances < env.sensing_range)] = np.inf
         directions = scene.ray_directions()
         scan = Scan(position.copy(), directions, distances, env.sensing_range)
         if self._episode is None:

@@ -8,21 +8,38 @@ An episode is one case of a scenario file (SCENARIO.md), simulated exactly as
 control period (20 Hz), the moving obstacles and the target animated at every physics
 step, contact checked at every physics step.
 
-* **Observation** (``spaces.Dict``): ``observation`` = ``[x, y, yaw, vx, vy, r_0 ...
-  r_{n-1}]`` (float64; world frame, m, rad, m/s; ``r_i`` the rangefinder reading of ray
-  ``i``, at world angle ``yaw + 2 pi i / n``, measured from the robot centre; a ray
-  that hits nothing within the sensing range reads the sensing range);
+* **Observation** (``spaces.Dict``, float32 as PointMaze's): ``observation`` =
+  ``[x, y, yaw, vx, vy, r_0 ... r_{n-1}]`` (world frame, m, rad, m/s; ``r_i`` the
+  rangefinder reading of ray ``i``, at world angle ``yaw + 2 pi i / n``, measured
+  from the robot centre; a ray that hits nothing within the sensing range reads the
+  sensing range);
   ``achieved_goal`` = the robot's ``(x, y)``; ``desired_goal`` = the target's current
   ``(x, y)`` (it moves in cases with a target motion).
-* **Action**: ``Box(-1, 1, (2,))``, the world-frame velocity set-points of the x and
+* **Action**: ``Box(-1, 1, (2,), float32)``, the world-frame velocity set-points of the x and
   y drives in units of ``robot.max_speed`` (clipped to [-1, 1]; each drive is limited
   on its own, as the robot model's are).
-* **Reward** (:meth:`OmniNavEnv.compute_reward`, vectorised as GoalEnv's):
-  ``"sparse"``: 1 when the robot centre is within ``goal_tol`` of the target, else 0
-  (PointMaze's 0/1 convention); ``"dense"``: ``exp(-distance)`` (PointMaze's).
+* **Reward** (``reward_type``): PointMaze's conventions, of the goals alone
+  (:meth:`OmniNavEnv.compute_reward`, vectorised as GoalEnv's, for HER):
+  ``"sparse"``: 1 when the robot centre is within ``goal_tol`` of the target, else 0;
+  ``"dense"``: ``exp(-distance)`` (near 0 beyond a few metres). Neither penalises a
+  collision (PointMaze has none), and ``"shaped"``, for learning from scratch, does:
+
+  ``"shaped"`` = ``d_before - d_after`` (m: the progress of this step along the
+  geodesic distance ``d`` to the target on the scenario's static map,
+  :class:`~apf_mujoco.envs.geodesic_reward.GeodesicDistance`; both measured to the
+  target where it is now, so a moving target gives no reward by itself; in straight
+  lines where the grid does not connect the robot to it), plus ``goal_bonus`` on the
+  step that reaches the target, minus ``collision_penalty`` on the step that collides.
+  Driving a whole episode to the target thus returns about the geodesic distance
+  from the start plus ``goal_bonus``; a collision ends it with ``-collision_penalty``.
 * **Termination**: the target reached (within ``goal_tol``, checked at every physics
   step as in ``run_episode``) or any contact (:meth:`Scene.in_collision`); both end the
-  control period at once. **Truncation**: the case's ``time_limit``.
+  control period at once. **Truncation**: the case's ``time_limit``, by the env itself
+  (:attr:`OmniNavEnv.max_episode_steps` control steps at most). ``gymnasium.make``
+  also wraps it in a ``TimeLimit`` of :func:`max_episode_steps` for the scenario and
+  case it is made with (the longest case's when ``case`` is None; computed by the
+  entry point :func:`make_env`, since one number in the registration would cut
+  scenarios with longer limits short), so ``env.spec.max_episode_steps`` is right.
 
 The scenario and case are constructor arguments, and every :meth:`~OmniNavEnv.reset`
 may override them for that episode (``options={"scenario": ..., "case": ...}``). The
@@ -62,10 +79,12 @@ __all__ = [
     "POSE_FIELDS",
     "REWARD_TYPES",
     "OmniNavEnv",
+    "make_env",
+    "max_episode_steps",
 ]
 
 #: Reward types of :class:`OmniNavEnv`.
-REWARD_TYPES = ("sparse", "dense")
+REWARD_TYPES = ("sparse", "dense", "shaped")
 #: Keys :meth:`OmniNavEnv.reset` accepts in ``options``.
 OPTION_KEYS = ("scenario", "case", "jitter")
 #: The first entries of ``observation["observation"]``; the rangefinder readings follow.
@@ -92,6 +111,15 @@ def _load(value: Any, field: str) -> Scenario:
         return load_scenario(value)
     except ScenarioError as err:
         raise ValueError(f"{field}: {err}") from None
+
+
+def _amount(value: Any, field: str) -> float:
+    """A reward amount: a finite number >= 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{field}: expected a number >= 0, got {value!r}")
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"{field}: must be a finite number >= 0, got {value!r}")
+    return float(value)
 
 
 def _jitter(value: Any, field: str) -> float:
@@ -161,7 +189,10 @@ class OmniNavEnv(gym.Env):
         The case to run; ``None`` draws one of the scenario's cases at random (with
         :attr:`np_random`) at every reset.
     reward_type:
-        ``"sparse"`` (0/1) or ``"dense"`` (``exp(-distance)``).
+        ``"sparse"`` (0/1), ``"dense"`` (``exp(-distance)``) or ``"shaped"`` (geodesic
+        progress, ``goal_bonus``, ``-collision_penalty``; see the module's docstring).
+    goal_bonus, collision_penalty:
+        The ``"shaped"`` reward's amounts (finite numbers >= 0; defaults 10 and 10).
     jitter:
         Start and goal offsets (m): each coordinate is moved by a uniform draw from
         ``[-jitter, jitter]`` (:attr:`np_random`), both redrawn until each keeps
@@ -191,6 +222,8 @@ class OmniNavEnv(gym.Env):
         case: str | None = None,
         *,
         reward_type: str = "sparse",
+        goal_bonus: float = 10.0,
+        collision_penalty: float = 10.0,
         jitter: float = 0.0,
         goal_tol: float = 0.1,
         physics_dt: float = 0.002,
@@ -222,6 +255,8 @@ class OmniNavEnv(gym.Env):
         if render_mode is not None:
             check_frame_size(width, height, "render")
         self.reward_type = reward_type
+        self.goal_bonus = _amount(goal_bonus, "goal_bonus")
+        self.collision_penalty = _amount(collision_penalty, "collision_penalty")
         self.render_mode = render_mode
         self.goal_tol = float(goal_tol)
         self.physics_dt = float(physics_dt)
@@ -239,19 +274,8 @@ class OmniNavEnv(gym.Env):
         sensing = self._base_scenario.sensing
         self._n_rays, self._range = int(sensing.rays), float(sensing.range)
 
-        n = len(POSE_FIELDS) + self._n_rays
-        low = np.full(n, -np.inf)
-        high = np.full(n, np.inf)
-        low[len(POSE_FIELDS) :] = 0.0
-        high[len(POSE_FIELDS) :] = self._range
-        self.observation_space = spaces.Dict(
-            {
-                "observation": spaces.Box(low, high, dtype=np.float64),
-                "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64),
-                "desired_goal": spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64),
-            }
-        )
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float64)
+        self.observation_space = self._observation_space()
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
         self._scenario: Scenario = self._base_scenario
         self._case: Case | None = None
@@ -265,6 +289,24 @@ class OmniNavEnv(gym.Env):
         self._collided = False
         self._reached = False
         self._jitter_views: tuple[Scenario, Any, Any] | None = None
+        self._geodesic: Any = None  # GeodesicDistance of the scenario ("shaped")
+        self._distance_to_go = math.inf  # its value at the robot after the last step
+        self._progress = 0.0  # d_before - d_after of the last step (m)
+
+    def _observation_space(self) -> Any:
+        """float32 boxes: unbounded pose and goals, readings in [0, sensing range]."""
+        n = len(POSE_FIELDS) + self._n_rays
+        low = np.full(n, -np.inf, dtype=np.float32)
+        high = np.full(n, np.inf, dtype=np.float32)
+        low[len(POSE_FIELDS) :] = 0.0
+        high[len(POSE_FIELDS) :] = self._range
+        return spaces.Dict(
+            {
+                "observation": spaces.Box(low, high, dtype=np.float32),
+                "achieved_goal": spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32),
+                "desired_goal": spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float32),
+            }
+        )
 
     # ------------------------------------------------------------------ state
     @property
@@ -302,6 +344,14 @@ class OmniNavEnv(gym.Env):
     def max_speed(self) -> float:
         """The speed (m/s) an action of 1 commands: the scenario's ``robot.max_speed``."""
         return float(self._scenario.robot.max_speed)
+
+    @property
+    def max_episode_steps(self) -> int:
+        """Control steps the env allows at most: those of the longest time limit among
+        the constructor's case (or the scenario's cases, when ``case`` is None)."""
+        return max_episode_steps(
+            self._base_scenario, self._base_case, self.control_dt, self.physics_dt
+        )
 
     @property
     def n_rays(self) -> int:
@@ -356,6 +406,9 @@ class OmniNavEnv(gym.Env):
         self._physics_steps = self._control_steps = 0
         self._max_steps = math.ceil(case.time_limit / self.physics_dt - 1e-9)
         self._done = self._collided = self._reached = False
+        if self.reward_type == "shaped":
+            self._distance_to_go = self._geodesic_distance(self._scene.robot_xy())
+            self._progress = 0.0
         return self._observation(), self._info()
 
     def _check_options(self, options: Any) -> Mapping[str, Any]:
@@ -447,6 +500,7 @@ class OmniNavEnv(gym.Env):
         if self._done:
             raise RuntimeError("the episode has ended (terminated or truncated); call reset()")
         a = _action_array(action)
+        before = scene.robot_xy()
         cmd = np.clip(a, -1.0, 1.0) * self.max_speed
         scene.set_command(cmd[0], cmd[1])
         self._physics()
@@ -455,9 +509,41 @@ class OmniNavEnv(gym.Env):
         truncated = not terminated and self._physics_steps >= self._max_steps
         self._done = terminated or truncated
         obs = self._observation()
-        info = self._info()
-        reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
+        if self.reward_type == "shaped":
+            reward = self._shaped_reward(before)
+            info = self._info()
+        else:
+            info = self._info()
+            reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
         return obs, reward, terminated, truncated, info
+
+    def _geodesic_distance(self, xy: np.ndarray, target: np.ndarray | None = None) -> float:
+        """The geodesic distance (m) from ``xy`` to the target (where it is now)."""
+        from apf_mujoco.envs.geodesic_reward import GeodesicDistance  # lazy: kernels
+
+        scene = self._scene
+        assert scene is not None
+        if self._geodesic is None or self._geodesic.scenario is not self._scenario:
+            self._geodesic = GeodesicDistance(self._scenario)
+        return self._geodesic.distance(xy, scene.target_xy() if target is None else target)
+
+    def _shaped_reward(self, before: np.ndarray) -> float:
+        """The ``"shaped"`` reward of the step that started at ``before``."""
+        scene = self._scene
+        assert scene is not None
+        now, target = scene.robot_xy(), scene.target_xy()
+        d_before = self._geodesic_distance(before, target)
+        d_now = self._geodesic_distance(now, target)
+        if not (math.isfinite(d_before) and math.isfinite(d_now)):  # not on the grid
+            d_before, d_now = math.dist(before, target), math.dist(now, target)
+        self._distance_to_go = d_now
+        self._progress = d_before - d_now
+        reward = self._progress
+        if self._reached:
+            reward += self.goal_bonus
+        if self._collided:
+            reward -= self.collision_penalty
+        return float(reward)
 
     def _physics(self) -> None:
         """One control period of physics, as ``run_episode`` steps it: stops at once on
@@ -497,9 +583,9 @@ class OmniNavEnv(gym.Env):
         ranges[~np.isfinite(ranges)] = self._range  # nothing in range reads the range
         vec = np.concatenate([xy, [scene.robot_yaw()], scene.robot_velocity(), ranges])
         return {
-            "observation": vec.astype(np.float64, copy=False),
-            "achieved_goal": xy.copy(),
-            "desired_goal": scene.target_xy(),
+            "observation": vec.astype(np.float32),
+            "achieved_goal": xy.astype(np.float32),
+            "desired_goal": scene.target_xy().astype(np.float32),
         }
 
     def _info(self) -> dict[str, Any]:
@@ -517,14 +603,25 @@ class OmniNavEnv(gym.Env):
             "scenario": self._scenario.name,
             "case": case.name,
             "knowledge": case.knowledge,
+            **(
+                {"geodesic_distance": self._distance_to_go, "progress": self._progress}
+                if self.reward_type == "shaped"
+                else {}
+            ),
         }
 
     def compute_reward(self, achieved_goal: Any, desired_goal: Any, info: Any = None) -> np.ndarray:
         """The reward for reaching ``desired_goal`` from ``achieved_goal`` (both (..., 2)).
 
         Vectorised (GoalEnv's signature; ``info`` is not used): ``"sparse"`` gives 1.0
-        within ``goal_tol`` and 0.0 beyond, ``"dense"`` ``exp(-distance)``.
+        within ``goal_tol`` and 0.0 beyond, ``"dense"`` ``exp(-distance)``. The
+        ``"shaped"`` reward is a step's progress, not a function of the goals: it is
+        read from ``info`` (``progress``, ``is_success``, ``collision``; a dict or an
+        array of them), the goals are ignored (relabelling, as HER does, needs the
+        other two).
         """
+        if self.reward_type == "shaped":
+            return self._shaped_from_info(info)
         a = np.asarray(achieved_goal, dtype=np.float64)
         d = np.asarray(desired_goal, dtype=np.float64)
         if a.shape[-1:] != (2,) or d.shape[-1:] != (2,):
@@ -536,6 +633,23 @@ class OmniNavEnv(gym.Env):
         if self.reward_type == "sparse":
             return (distance <= self.goal_tol).astype(np.float64)
         return np.exp(-distance)
+
+    def _shaped_from_info(self, info: Any) -> np.ndarray:
+        """The ``"shaped"`` reward of the step(s) whose ``info`` (dict or array of) is given."""
+        infos = np.asarray(info, dtype=object)
+        flat = [infos.item()] if infos.ndim == 0 else list(infos.flat)
+        if not all(isinstance(i, Mapping) and "progress" in i for i in flat):
+            raise ValueError(
+                "compute_reward: the 'shaped' reward is read from the info of step() "
+                "(its 'progress'); pass that info (or an array of them)"
+            )
+        rewards = [
+            i["progress"]
+            + self.goal_bonus * bool(i["is_success"])
+            - self.collision_penalty * bool(i["collision"])
+            for i in flat
+        ]
+        return np.asarray(rewards, dtype=np.float64).reshape(infos.shape)
 
     # ---------------------------------------------------------------- render
     def render(self) -> np.ndarray | None:
@@ -568,3 +682,27 @@ class OmniNavEnv(gym.Env):
     def close(self) -> None:
         """Close the renderer (the env may still be reset and used afterwards)."""
         self._close_renderer()
+
+
+def max_episode_steps(
+    scenario: str | os.PathLike[str] | Scenario = "paper_like",
+    case: str | None = None,
+    control_dt: float = 0.05,
+    physics_dt: float = 0.002,
+) -> int:
+    """Control steps of ``case``'s time limit (the longest case's when ``case`` is None)
+    at a control period ``control_dt`` (s) of whole physics steps ``physics_dt`` (s):
+    the step at which :class:`OmniNavEnv` truncates an episode of it."""
+    scn = _load(scenario, "scenario")
+    cases = [OmniNavEnv._case_in(scn, case, "case")] if case is not None else scn.cases
+    substeps = round(control_dt / physics_dt)
+    physics = max(math.ceil(c.time_limit / physics_dt - 1e-9) for c in cases)
+    return math.ceil(physics / substeps)
+
+
+def make_env(**kwargs: Any) -> gym.Wrapper:
+    """The entry point of ``apf_mujoco/OmniNav-v0``: an :class:`OmniNavEnv` in a
+    ``TimeLimit`` of its own :attr:`~OmniNavEnv.max_episode_steps` (so that
+    ``env.spec.max_episode_steps`` is that of the scenario and case asked for)."""
+    env = OmniNavEnv(**kwargs)
+    return gym.wrappers.TimeLimit(env, env.max_episode_steps)

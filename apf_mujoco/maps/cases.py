@@ -4,8 +4,8 @@
   ``max_cases`` and ``bucket`` select some; a pair whose start or goal is not
   valid under SCENARIO.md -- a blocked cell, or one too close to an obstacle for
   the robot -- is skipped and counted.
-* explicit start/goal pairs (``case-<i>``, world coordinates; an invalid one is
-  an error).
+* explicit start/goal pairs (``case-<i>``, world coordinates, or map-frame ones
+  shifted by ``world.origin``; an invalid one is an error).
 * random solvable ones (``random-<i>``, deterministic under ``seed``: start and
   goal are cell centres in one connected component of free C-space,
   :mod:`apf_mujoco.maps.free_space`).
@@ -98,17 +98,27 @@ def _scen_cases(
 
 
 def _explicit_cases(
-    cases: Sequence[Sequence[float]], world: WorldView, knowledge: str
+    cases: Sequence[Sequence[float]],
+    world: WorldView,
+    knowledge: str,
+    shift: Sequence[float] = (0.0, 0.0),
 ) -> list[dict[str, Any]]:
-    """Cases ``case-<i>`` of explicit start/goal pairs; an invalid point is an error."""
+    """Cases ``case-<i>`` of explicit start/goal pairs; an invalid point is an error.
+
+    The pairs are given in a frame whose points are world points plus ``shift``
+    (the map frame: ``shift`` is ``world.origin``); errors quote them as given.
+    """
     out = []
+    sx, sy = float(shift[0]), float(shift[1])
+    where = "" if (sx, sy) == (0.0, 0.0) else " (map frame)"
     for i, pair in enumerate(cases, 1):
-        start, goal = _explicit_pair(i, pair)
-        for label, p in (("start", start), ("goal", goal)):
+        given = _explicit_pair(i, pair)
+        start, goal = ((p[0] - sx, p[1] - sy) for p in given)
+        for label, p, shown in (("start", start, given[0]), ("goal", goal, given[1])):
             if world.clearance(p) < -POINT_TOLERANCE:
                 raise MapImportError(
-                    f"case {i} ({_xy(start)} -> {_xy(goal)}): the {label} {_xy(p)} is "
-                    + _why_invalid(p, world)
+                    f"case {i} ({_xy(given[0])} -> {_xy(given[1])}{where}): the {label} "
+                    f"{_xy(shown)} is " + _why_invalid(p, world, (sx, sy))
                 )
         out.append(_case(f"case-{i}", start, goal, knowledge, _time_limit(world.size)))
     return out
@@ -157,10 +167,14 @@ def _xy(p: Sequence[float]) -> str:
     return f"({p[0]:g}, {p[1]:g})"
 
 
-def _why_invalid(p: Sequence[float], world: WorldView) -> str:
+def _why_invalid(p: Sequence[float], world: WorldView, shift: Sequence[float] = (0.0, 0.0)) -> str:
     w, h = world.size
     radius = world.robot_radius
     if not (0.0 <= p[0] <= w and 0.0 <= p[1] <= h):
+        if tuple(shift) != (0.0, 0.0):
+            x0, y0 = shift
+            box = f"[{x0:g}, {x0 + w:g}] x [{y0:g}, {y0 + h:g}]"
+            return f"outside the world, {box} in the map frame"
         return f"outside the {w:g} x {h:g} m world"
     if min(p[0], w - p[0], p[1], h - p[1]) < radius:
         return f"closer than the robot radius ({radius:g} m) to the world border"

@@ -1,16 +1,25 @@
 """Decoding a ROS map image into its samples and their maxval: PGM (P5 binary or P2
-plain, read here) or anything imageio reads (PNG, BMP, ...), from bytes read once
-and measured (:mod:`apf_mujoco.maps.files`)."""
+plain, read here) or anything Pillow reads (PNG, BMP, ...), from bytes read once
+and measured (:mod:`apf_mujoco.maps.files`).
+
+The PGM reader is ours, not Pillow's, for measured reasons (README, map import):
+on a 4000 x 4000 map Pillow is several times slower on plain (P2) and 16-bit PGM
+(it decodes 16-bit samples into 32-bit integers), and it rescales a ``maxval``
+below 255 to 0..255 -- inexactly, and thousands of times slower -- where
+map_server's thresholds need the samples and their ``maxval`` as they are.
+"""
 
 from __future__ import annotations
 
+import io
 import re
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from apf_mujoco.maps.errors import _fail, _one_line
+from apf_mujoco.maps.errors import MapImportError, _fail, _one_line
 from apf_mujoco.maps.files import MAX_IMAGE_BYTES, _check_side, _read_bytes
 
 _PNM_TOKEN = re.compile(rb"(?:\s|#[^\n\r]*)*([^\s#]+)")
@@ -101,37 +110,69 @@ def _p2_pixels(path: Path, raster: bytes, rows: int, cols: int) -> np.ndarray:
     return pixels
 
 
+#: Pillow's pixel modes read as they are, and those converted first (to what).
+_MODES_AS_THEY_ARE = ("1", "L", "LA", "RGB", "RGBA", "I;16", "I;16L", "I;16B")
+_MODES_CONVERTED = {
+    "PA": "RGBA",
+    "La": "LA",
+    "RGBa": "RGBA",
+    "RGBX": "RGB",
+    "CMYK": "RGB",
+    "YCbCr": "RGB",
+    "LAB": "RGB",
+    "HSV": "RGB",
+}
+
+
 def _read_other_image(path: Path, data: bytes) -> tuple[np.ndarray, int]:
-    """Any other image through imageio (PNG, BMP, ...): samples and their maxval.
+    """Any other image through Pillow (PNG, BMP, ...): samples and their maxval.
 
-    Decoded from the bytes already read (and measured), not from the file again.
+    Decoded from the bytes already read (and measured), not from the file again;
+    the side is checked on the header, before the pixels are decoded. A palette
+    image becomes its palette's colours (RGB or RGBA), a 1-bit one 0 and 255,
+    16-bit grey stays 16-bit (maxval 65535); other colour spaces become RGB.
     """
-    import imageio.v3 as iio
+    from PIL import Image, UnidentifiedImageError
 
-    hint = path.suffix.lower() or None  # picks the plugin (Pillow for .png)
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # plugins tried on the way may warn
-            props = iio.improps(data, index=0, extension=hint)
-    except Exception as err:  # imageio raises many kinds (even SyntaxError for a bad PNG)
-        why = _one_line(err)
-        if "backend" in why:  # no plugin recognised the bytes
-            why = "not a PGM, PNG or other image format imageio reads"
-        raise _fail(path, f"unreadable image: {why}") from None
-    shape = tuple(props.shape)
-    if len(shape) not in (2, 3) or (len(shape) == 3 and shape[2] not in (1, 2, 3, 4)):
-        raise _fail(path, f"unreadable image: unsupported image layout {shape}")
-    _check_side(path, int(shape[0]), int(shape[1]))
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            pixels = np.asarray(iio.imread(data, index=0, extension=hint))
-    except Exception as err:
+            warnings.simplefilter("ignore")  # e.g. Pillow's notes on odd chunks
+            with Image.open(io.BytesIO(data)) as image:
+                _check_side(path, int(image.height), int(image.width))
+                image.load()
+                pixels = _pixels(path, image)
+    except MapImportError:
+        raise
+    except UnidentifiedImageError:
+        raise _fail(
+            path, "unreadable image: not a PGM, PNG or other image format Pillow reads"
+        ) from None
+    except Exception as err:  # Pillow raises many kinds (OSError, SyntaxError, ValueError)
         raise _fail(path, f"unreadable image: {_one_line(err)}") from None
+    if pixels.ndim not in (2, 3) or (pixels.ndim == 3 and pixels.shape[2] not in (1, 2, 3, 4)):
+        raise _fail(path, f"unreadable image: unsupported image layout {pixels.shape}")
     if pixels.dtype == np.bool_:
         return pixels.astype(np.uint8) * np.uint8(255), 255
     if pixels.dtype == np.uint8:
         return pixels, 255
-    if pixels.dtype == np.uint16:
-        return pixels, 65535
+    if pixels.dtype.kind == "u" and pixels.dtype.itemsize == 2:
+        return pixels.astype(np.uint16, copy=False), 65535
     raise _fail(path, f"unreadable image: unsupported pixel type {pixels.dtype}")
+
+
+def _pixels(path: Path, image: Any) -> np.ndarray:
+    """The samples of a decoded Pillow image, in one of the modes map_server's are."""
+    mode = image.mode
+    if mode == "P":
+        image = image.convert(image.palette.mode if image.palette else "RGB")
+    elif mode == "I" and image.format == "PNG":  # 16-bit grey, as Pillow may decode it
+        image = image.convert("I;16")
+    elif mode in _MODES_CONVERTED:
+        image = image.convert(_MODES_CONVERTED[mode])
+    elif mode not in _MODES_AS_THEY_ARE:
+        raise _fail(
+            path,
+            f"unreadable image: unsupported pixel mode {mode} (grey, grey and alpha, RGB, "
+            "RGBA, palette, 1-bit or 16-bit grey)",
+        )
+    return np.asarray(image)

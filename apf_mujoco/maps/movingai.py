@@ -5,12 +5,20 @@ characters; ``.``, ``G`` and ``S`` are passable, ``@``, ``O``, ``T`` and ``W``
 blocked. A ``.scen`` file: ``version 1``, then one tab-separated problem a line:
 ``bucket map width height start_x start_y goal_x goal_y optimal_length``, x the
 column, y the row from the top.
+
+Text after the well-formed part of a file -- after the map's ``height`` rows, or
+after the last problem of a ``.scen`` file (lines that do not start with a
+bucket number), as some published collections carry -- is ignored with a
+:class:`MapTextWarning` naming the file and the line it starts on. Anything
+wrong inside the well-formed part (a row of the wrong length, a malformed
+problem followed by more problems) stays an error.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +30,17 @@ from apf_mujoco.maps.grid import GridMap
 #: MovingAI terrain: passable, and every character allowed.
 _PASSABLE = b".GS"
 _TERRAIN = b".GS@OTW"
+
+
+class MapTextWarning(UserWarning):
+    """Text after the well-formed part of a MovingAI file, ignored; shown as
+    ``{file}:{line}: MapTextWarning: ...`` (the line where the ignored text starts)."""
+
+
+def _warn_ignored(path: str | os.PathLike[str], line: int, problem: str) -> None:
+    """Warn that the text of ``path`` from ``line`` on was ignored (located at that line,
+    as a compiler names a place in a file)."""
+    warnings.warn_explicit(problem, MapTextWarning, os.fspath(path), line)
 
 
 @dataclass(frozen=True)
@@ -102,8 +121,7 @@ def _movingai_cells(
         body.pop()
     if len(body) < rows:
         raise _fail(path, f"{len(body)} map rows, height {rows} expected")
-    if len(body) > rows:
-        raise _fail(path, f"line {first_line + rows}: more rows than the height {rows}")
+    extra, body = body[rows:], body[:rows]
     for r, row in enumerate(body):
         row = row.rstrip()
         if len(row) != cols:
@@ -111,6 +129,15 @@ def _movingai_cells(
                 path, f"line {first_line + r}: row of {len(row)} characters, width {cols} expected"
             )
         body[r] = row
+    if extra:  # text after the rows (the blank lines at the end were dropped above)
+        start = first_line + rows + next(k for k, text in enumerate(extra) if text.strip())
+        _warn_ignored(
+            path,
+            start,
+            f"ignored {sum(1 for text in extra if text.strip())} line(s) of text after the "
+            f"{rows} map rows of the header's height, from line {start} to "
+            f"{first_line + rows + len(extra) - 1}",
+        )
     return np.frombuffer("".join(body).encode("ascii"), dtype=np.uint8).reshape(rows, cols)
 
 
@@ -126,11 +153,39 @@ def read_scen(path: str | os.PathLike[str], grid: GridMap | None = None) -> list
         raise _fail(
             path, f"line {n + 1}: expected 'version 1' (a MovingAI .scen file), got {got!r}"
         )
-    return [
-        _scen_pair(path, k + 1, lines[k], grid)
-        for k in range(n + 1, len(lines))
-        if lines[k].strip()
-    ]
+    numbered = [(k + 1, lines[k]) for k in range(n + 1, len(lines)) if lines[k].strip()]
+    end = _end_of_problems(numbered)
+    pairs = [_scen_pair(path, line, raw, grid) for line, raw in numbered[:end]]
+    if end < len(numbered):  # warned once the problems are known to be good
+        first, last = numbered[end][0], numbered[-1][0]
+        _warn_ignored(
+            path,
+            first,
+            f"ignored {len(numbered) - end} line(s) of text after the last problem, "
+            f"from line {first} to {last} (a problem line starts with its bucket number)",
+        )
+    return pairs
+
+
+def _looks_like_a_problem(raw: str) -> bool:
+    """Whether a ``.scen`` line starts as a problem does: with a whole bucket number."""
+    words = raw.split(None, 1)
+    try:
+        int(words[0])
+    except (IndexError, ValueError):
+        return False
+    return True
+
+
+def _end_of_problems(numbered: list[tuple[int, str]]) -> int:
+    """How many of the non-blank ``.scen`` lines are problems (well-formed or not): up to
+    the first line that does not start like one, when no later line does (text after the
+    problems); all of them otherwise, so a bad line among problems stays an error."""
+    like = [_looks_like_a_problem(raw) for _, raw in numbered]
+    for k in range(len(numbered)):
+        if not like[k]:
+            return len(numbered) if any(like[k:]) else k
+    return len(numbered)
 
 
 #: The fields of a ``.scen`` problem line, in order.

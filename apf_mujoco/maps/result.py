@@ -1,6 +1,7 @@
 """What :func:`~apf_mujoco.maps.importing.import_map` made, :class:`ImportResult`,
 and how it is told: a one-line summary and the comment at the head of the written
-scenario YAML (where the world's (0, 0) is in the ROS map frame)."""
+scenario YAML (where the world's (0, 0) is in the ROS map frame, and whether the
+scenario records it as ``world.origin``)."""
 
 from __future__ import annotations
 
@@ -24,6 +25,10 @@ class ImportResult:
     skipped: tuple[int, ...] = ()  # .scen lines of the pairs skipped
     skip_reason: str = ""
     files: tuple[str, ...] = ()
+    #: ``world.origin`` written (a ROS map's map frame), or None (see ``origin_note``).
+    origin: tuple[float, float] | None = None
+    #: Why a ROS map's ``world.origin`` was not written ('' when it was).
+    origin_note: str = ""
 
     @property
     def cells(self) -> int:
@@ -31,11 +36,15 @@ class ImportResult:
         return int(np.count_nonzero(self.grid.occupied))
 
     def origin_text(self) -> str:
-        """Where the world's (0, 0) is in the ROS map frame ('' for MovingAI)."""
+        """Where the world's (0, 0) is in the ROS map frame, and whether the scenario
+        records it as ``world.origin`` ('' for MovingAI)."""
         if self.grid.kind != "ros":
             return ""
         x, y, yaw = self.grid.origin
-        return f"the world's (0, 0) is the ROS map origin ({x:g}, {y:g}, yaw {yaw:g})"
+        text = f"the world's (0, 0) is the ROS map origin ({x:g}, {y:g}, yaw {yaw:g})"
+        if self.origin is not None:
+            return f"{text}, recorded as world.origin [{x:g}, {y:g}] (--frame map)"
+        return f"{text}; world.origin not written: {self.origin_note}"
 
     def _unknown_text(self) -> str:
         n = self.grid.unknown
@@ -77,14 +86,21 @@ class ImportResult:
         ]
         if self.grid.kind == "ros":
             x, y, yaw = self.grid.origin
+            scale = self.grid.cell_size / self.cell_size
+            u, v = ("u", "v") if scale == 1.0 else (f"{scale:g} u", f"{scale:g} v")
             if yaw == 0.0:
-                frame = f"({x:g} + u, {y:g} + v)"
+                frame = f"({x:g} + {u}, {y:g} + {v})"
             else:
                 frame = (
-                    f"({x:g} + u cos({yaw:g}) - v sin({yaw:g}), "
-                    f"{y:g} + u sin({yaw:g}) + v cos({yaw:g}))"
+                    f"({x:g} + {u} cos({yaw:g}) - {v} sin({yaw:g}), "
+                    f"{y:g} + {u} sin({yaw:g}) + {v} cos({yaw:g}))"
                 )
-            lines.append(f"ROS map origin ({x:g}, {y:g}, yaw {yaw:g}): world (u, v) is {frame}")
+            lines.append(
+                f"ROS map origin ({x:g}, {y:g}, yaw {yaw:g}): world (u, v) is {frame} "
+                "in the map frame"
+            )
+            if self.origin is None:
+                lines.append(f"world.origin not written: {self.origin_note}")
         return "\n".join(lines)
 
 

@@ -12,6 +12,10 @@ points are checked against the true obstacles, never against the grid. The
 pull is ours, not the paper's RS: greedy chords as in Section 3.4, but a chord
 may keep ``1 - tuning.rs_tolerance_fraction`` of the clearance the stretch it
 replaces had (capped at ``D0``) where the paper's step 9 demands ``D0``.
+
+``D0`` here is the preferred clearance of
+:func:`~apf_mujoco.planning.inflation.preferred_clearance`: ``max(D0,
+tuning.inflation)`` (the footprint's inflation margin; ``D0`` itself by default).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import numpy as np
 from apf_mujoco.planning.corridor import CoarseGraph, coarse_graph
 from apf_mujoco.planning.geodesic_field import GeodesicField
 from apf_mujoco.planning.geodesic_grid import _PAD, _grid_shape, _near_cells, clearance_grid
+from apf_mujoco.planning.inflation import preferred_clearance
 from apf_mujoco.planning.regression_search import tolerant_regression_indices
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.search_arrays import _pool
@@ -58,12 +63,13 @@ def uses_corridor(world: WorldView, tuning: Tuning) -> bool:
 def map_graph(world: WorldView, params: Params, tuning: Tuning) -> CoarseGraph:
     """The coarse graph of ``world``'s geodesic grid (built once per view)."""
     h, _, _ = _grid_shape(world, tuning)
+    D0 = preferred_clearance(params, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
-    key = (h, params.D0, margin, tuning.clearance_cost)
+    key = (h, D0, margin, tuning.clearance_cost)
     memo = world.memo("coarse_graph")
     if key not in memo:
-        clr = clearance_grid(world, h, params.D0)
-        memo[key] = coarse_graph(clr, margin, _PAD, h, params.D0, tuning.clearance_cost)
+        clr = clearance_grid(world, h, D0)
+        memo[key] = coarse_graph(clr, margin, _PAD, h, D0, tuning.clearance_cost)
     return memo[key]
 
 
@@ -71,7 +77,8 @@ def prepare_geodesic(world: WorldView, params: Params, tuning: Tuning) -> None:
     """Build the map's part of every geodesic search now: the grid's clearances
     and, where the searches keep to a corridor, its coarse graph."""
     h, _, _ = _grid_shape(world, tuning)
-    _pool(clearance_grid(world, h, params.D0).size).reserve()
+    D0 = preferred_clearance(params, tuning)
+    _pool(clearance_grid(world, h, D0).size).reserve()
     if uses_corridor(world, tuning):
         map_graph(world, params, tuning)
 
@@ -81,11 +88,10 @@ def prepare_seen_map(world: WorldView, params: Params, tuning: Tuning) -> None:
     arrays of ``world``'s grid and the grid's static part (border and the shapes
     of ``world``, the map without sensed points: :func:`field_on`)."""
     h, nx, ny = _grid_shape(world, tuning)
+    D0 = preferred_clearance(params, tuning)
     _pool((ny + 2 * _PAD) * (nx + 2 * _PAD)).reserve()
     k = world.kernel
-    static = static_clearances(
-        k.boxes, k.circles, (k.width, k.height), k.radius, h, params.D0, _PAD
-    )
+    static = static_clearances(k.boxes, k.circles, (k.width, k.height), k.radius, h, D0, _PAD)
     reserve_grid(static.shape)
 
 
@@ -99,13 +105,16 @@ def geodesic_field(
     where its clearance ``c`` is below ``D0``: the way keeps ``D0`` from the walls
     where that is cheap, and goes closer -- down to ``tuning.min_wall_offset`` --
     where keeping it would be a detour (gaps narrower than the robot plus ``2 D0``).
+    (``D0``: :func:`~apf_mujoco.planning.inflation.preferred_clearance`, which
+    ``tuning.inflation`` raises.)
     On large known maps (:func:`uses_corridor`) each search keeps to a corridor.
     """
     g = np.asarray(goal, dtype=np.float64)
     h, _, _ = _grid_shape(world, tuning)
+    D0 = preferred_clearance(params, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
     corridor = uses_corridor(world, tuning)
-    key = (float(g[0]), float(g[1]), h, params.D0, margin, tuning.clearance_cost, corridor)
+    key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost, corridor)
     memo = world.memo("geodesic")
     if key in memo:
         return memo[key]
@@ -130,14 +139,15 @@ def _new_field(
     world: WorldView, g: np.ndarray, params: Params, tuning: Tuning
 ) -> GeodesicField | None:
     h, _, _ = _grid_shape(world, tuning)
+    D0 = preferred_clearance(params, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
-    clr, seeds, seed_d = _seeds(world, g, h, params.D0, margin)
+    clr, seeds, seed_d = _seeds(world, g, h, D0, margin)
     if not len(seeds):
         return None
     graph = map_graph(world, params, tuning) if uses_corridor(world, tuning) else None
     # big seen maps (mostly unseen, so open, space) in A*'s order
     return GeodesicField(
-        g, h, margin, params.D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
+        g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
         _pool(clr.size), focused=uses_focused_search(world, tuning),
     )  # fmt: skip
 
@@ -158,6 +168,7 @@ def field_on(
     view: it moves on with the map). ``None`` when no free cell sees the goal."""
     g = np.asarray(goal, dtype=np.float64)
     h, _, _ = _grid_shape(view, tuning)
+    D0 = preferred_clearance(params, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
     k = view.kernel
     grid = getattr(field, "seen_grid", None)
@@ -165,7 +176,7 @@ def field_on(
         field is not None
         and isinstance(grid, SeenGrid)
         and not uses_corridor(view, tuning)
-        and field.settings == (h, margin, params.D0, tuning.clearance_cost)
+        and field.settings == (h, margin, D0, tuning.clearance_cost)
         and field.focused == uses_focused_search(view, tuning)
         and bool(np.array_equal(field.goal, g))
         and grid.fits(k.boxes, k.circles, (k.width, k.height), k.radius)
@@ -174,10 +185,10 @@ def field_on(
         return _new_seen_field(view, g, params, tuning)
     assert field is not None and isinstance(grid, SeenGrid)
     cells, was = grid.patch(k.points)
-    reach = 2.5 * h + params.D0
+    reach = 2.5 * h + D0
     # the cells that see the goal: as before where no point changed near it (what
     # sets the clearances of the cells within reach, and of the segments to them)
-    if grid.unchanged_near(float(g[0]), float(g[1]), reach + params.D0 + k.radius + h):
+    if grid.unchanged_near(float(g[0]), float(g[1]), reach + D0 + k.radius + h):
         seeds, seed_d = field.seeds
     else:
         seeds, seed_d = _near_cells(
@@ -197,15 +208,16 @@ def _new_seen_field(
     if uses_corridor(view, tuning):  # no sensed points: a known map's field
         return _new_field(view, g, params, tuning)
     h, _, _ = _grid_shape(view, tuning)
+    D0 = preferred_clearance(params, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
-    clr, seeds, seed_d = _seeds(view, g, h, params.D0, margin)
+    clr, seeds, seed_d = _seeds(view, g, h, D0, margin)
     if not len(seeds):
         return None
     k = view.kernel
     grid = SeenGrid(clr, k.points, k.boxes, k.circles, (k.width, k.height), k.radius, h,
-                    params.D0, _PAD)  # fmt: skip
+                    D0, _PAD)  # fmt: skip
     field = GeodesicField(
-        g, h, margin, params.D0, tuning.clearance_cost, grid.clr, seeds, seed_d, None,
+        g, h, margin, D0, tuning.clearance_cost, grid.clr, seeds, seed_d, None,
         _pool(clr.size), focused=uses_focused_search(view, tuning),
     )  # fmt: skip
     field.seen_grid = grid
@@ -233,6 +245,7 @@ def way_on(
     the grid does not connect ``q`` to the goal, or the field's work budget ran
     out first (then ``field.exhausted``)."""
     qa = np.asarray(q, dtype=np.float64)
+    D0 = preferred_clearance(params, tuning)
     g = field.goal
     field.exhausted = False
     c = field.entry(world, qa)
@@ -244,4 +257,4 @@ def way_on(
     clr = np.concatenate([[world.clearance(qa)], field.clearance[j, i], [world.clearance(g)]])
     keep = 1.0 - tuning.rs_tolerance_fraction
     # greedy shortcuts of the grid way, with a tolerance (ours; RS, Section 3.4, keeps D0)
-    return pts[tolerant_regression_indices(pts, clr, params.D0, keep, world.kernel)]
+    return pts[tolerant_regression_indices(pts, clr, D0, keep, world.kernel)]

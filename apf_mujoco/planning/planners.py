@@ -24,6 +24,12 @@ import numpy as np
 from apf_mujoco.planning.apf import apf_point_sequence
 from apf_mujoco.planning.bidirectional import OneWayPlan, bidirectional
 from apf_mujoco.planning.geodesic import prepare_geodesic
+from apf_mujoco.planning.inflation import (
+    inflated_regression_search,
+    inflating,
+    preferred_clearance,
+    smooth_clearance,
+)
 from apf_mujoco.planning.plan_result import (
     PlannerError,
     PlanResult,
@@ -89,11 +95,18 @@ def rs_clearance(params: Params, tuning: Tuning) -> float:
 
 def shortcut(points: np.ndarray, world: WorldView, params: Params, tuning: Tuning) -> np.ndarray:
     """RS of the APF points (Section 3.4); with rules ``"ours"`` their loops
-    erased first (:func:`~apf_mujoco.planning.regression_search.erase_loops`)."""
+    erased first (:func:`~apf_mujoco.planning.regression_search.erase_loops`),
+    and with ``tuning.inflation`` above ``D0`` RS keeping that clearance where
+    the points had it, the result pushed off the walls towards it
+    (:mod:`apf_mujoco.planning.inflation`)."""
+    P = preferred_clearance(params, tuning)
+    keep = 1.0 - tuning.rs_tolerance_fraction
     if tuning.rules == "ours" and tuning.enabled("loop_erasure"):
-        keep = 1.0 - tuning.rs_tolerance_fraction
-        points = erase_loops(points, world, params.D0, tuning.loop_erasure_radius, keep)
-    return regression_search(points, world, rs_clearance(params, tuning))
+        points = erase_loops(points, world, P, tuning.loop_erasure_radius, keep)
+    if not inflating(params, tuning):
+        return regression_search(points, world, rs_clearance(params, tuning))
+    path = inflated_regression_search(points, world, params.D0, P, keep)
+    return smooth_clearance(path, world, P)
 
 
 def _plan_one_way(world, s, g, params, tuning, planner) -> tuple[OneWayPlan, str]:

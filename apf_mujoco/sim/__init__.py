@@ -10,26 +10,16 @@
 
 Names are imported lazily, so ``apf_mujoco.sim.controller`` can be used without MuJoCo.
 
-Headless rendering: on Linux without a display (no ``DISPLAY``/``WAYLAND_DISPLAY``) and
-with no backend chosen by the user, importing this package sets ``MUJOCO_GL=osmesa``
-(and ``PYOPENGL_PLATFORM=osmesa``), which MuJoCo reads when a renderer is first made.
-Simulation itself never needs OpenGL.
+Headless rendering: importing this package sets no GL backend (neither ``MUJOCO_GL``
+nor ``PYOPENGL_PLATFORM``); the first renderer chooses one
+(:mod:`apf_mujoco.sim.render.gl_backend`: the user's ``MUJOCO_GL``, else EGL where it
+works, else OSMesa). Simulation itself never needs OpenGL.
 """
 
 from __future__ import annotations
 
 import importlib
-import os
-import sys
 from typing import Any
-
-if (
-    sys.platform.startswith("linux")
-    and not os.environ.get("MUJOCO_GL")
-    and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-):
-    os.environ["MUJOCO_GL"] = "osmesa"
-    os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
 
 __all__ = [
     "EpisodeContext",

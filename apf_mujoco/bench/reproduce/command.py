@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from apf_mujoco.bench._cli import Parser, int_at_least, parse_args
+from apf_mujoco.bench.families import FAMILIES
 from apf_mujoco.bench.report import summary_table
 from apf_mujoco.bench.reproduce.config import MOVING_SCENARIO, STATIC_SCENARIO
 from apf_mujoco.bench.reproduce.runner import reproduce
@@ -78,8 +79,8 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     parser.add_argument(
         "--families",
         action="store_true",
-        help="also benchmark the known-map families (mazes, rooms, grids, forests, "
-        "paper-like) with both rule sets and OMPL side by side: families.md, families.json",
+        help="also benchmark the known-map families (" + ", ".join(FAMILIES) + ") with both "
+        "rule sets and OMPL side by side: families.md, families.json",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     return parser

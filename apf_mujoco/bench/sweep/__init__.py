@@ -30,6 +30,14 @@ ratio is >= 1; a drive ends within ``goal_tol`` (0.1 m) of the goal, so a
 driven ratio may be a little below 1. Lines are appended in the order the
 worlds finish (the grid's order only in this process).
 
+The user's own scenario files (``--scenarios FILE ...``,
+:mod:`~apf_mujoco.bench.sweep.scenario_files`) join the grid as families
+``file:<name>`` (the file's name without its extension) of one world each,
+every case of the file run: x planners x knowledge levels, not x sizes x seeds
+(the key's size is the world's larger side, its seed 0). Every file is loaded
+and validated before any world runs; a row records the file and the SHA-256 of
+its bytes, and resuming with a changed file is refused.
+
 Resuming: a sweep whose output already holds rows skips the worlds found
 there, so an interrupted sweep rerun with the same options carries on where it
 stopped. An incomplete last line (from a write cut short) is dropped and that
@@ -67,6 +75,7 @@ of apf-mujoco installed; a row from a worker of another version stops the sweep.
 ``apf-mujoco sweep-summary FILE.jsonl ... [--plot PATH] [--md PATH]``.
 
 The package: :mod:`~apf_mujoco.bench.sweep.grid` (the options and world keys),
+:mod:`~apf_mujoco.bench.sweep.scenario_files` (the user's scenario files),
 :mod:`~apf_mujoco.bench.sweep.world` (one world's row),
 :mod:`~apf_mujoco.bench.sweep.rows` (the row layout, :func:`comparable`),
 :mod:`~apf_mujoco.bench.sweep.executors`, :mod:`~apf_mujoco.bench.sweep.store`

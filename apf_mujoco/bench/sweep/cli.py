@@ -104,8 +104,9 @@ def _add_sweep_parser(sub: Any, kw: Mapping[str, Any]) -> None:
         "sweep",
         help="run a resumable grid of world families x seeds x planners (plan or MuJoCo runs)",
         description="Run every world of a grid -- world families x sizes x seeds x planners x "
-        "knowledge levels -- planned (geometry only) or driven in MuJoCo, locally or on Ray, "
-        "one JSON line per world appended to --out.",
+        "knowledge levels, and scenario files x planners x knowledge levels -- planned "
+        "(geometry only) or driven in MuJoCo, locally or on Ray, one JSON line per world "
+        "appended to --out.",
         epilog=SWEEP_EPILOG,
         **kw,
     )
@@ -133,7 +134,14 @@ def _add_grid_options(sw: argparse.ArgumentParser) -> None:
         nargs="+",
         choices=FAMILIES,
         metavar="FAMILY",
-        help=f"world families, of {', '.join(FAMILIES)} (default: all)",
+        help=f"world families, of {', '.join(FAMILIES)} (default: all; none with --scenarios)",
+    )
+    sw.add_argument(
+        "--scenarios",
+        nargs="+",
+        metavar="FILE",
+        help="scenario files (e.g. from import-map), each a family file:<name> of one world, "
+        "every case of it run; x planners x knowledge levels, not x sizes x seeds",
     )
     sw.add_argument(
         "--sizes",
@@ -259,7 +267,7 @@ def _add_summary_parser(sub: Any, kw: Mapping[str, Any]) -> None:
 def config_from_args(args: argparse.Namespace) -> SweepConfig:
     """The :class:`SweepConfig` of parsed ``sweep`` arguments."""
     return SweepConfig(
-        families=tuple(args.families or FAMILIES),
+        families=tuple(args.families or (() if getattr(args, "scenarios", None) else FAMILIES)),
         sizes=tuple(args.sizes or (20.0,)),
         seeds=tuple(args.seeds),
         planners=tuple(args.planners or ("improved-apf-rs",)),
@@ -273,6 +281,7 @@ def config_from_args(args: argparse.Namespace) -> SweepConfig:
         without=tuple(args.without or ()),
         shard=tuple(args.shard),
         movers=args.movers,
+        scenarios=tuple(getattr(args, "scenarios", None) or ()),
     )
 
 

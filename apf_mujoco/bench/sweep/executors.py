@@ -7,6 +7,11 @@ Results are the same whichever runs them, apart from timings
 as ``ray://head:10001``, or ``"local"`` for a private Ray instance of ``jobs``
 CPUs; the ``cluster`` extra). On a cluster every node needs the same version
 of apf-mujoco installed. Each yields a world's row as soon as it is finished.
+
+A job is ``(key, settings)``, or ``(key, settings, source)`` for the world of a
+scenario file (:class:`~apf_mujoco.bench.sweep.scenario_files.ScenarioFile`,
+the loaded scenario with it, so no worker reads the file; Ray stores each file's
+once in its object store).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from apf_mujoco.bench._cli import (
     stop_pool,
 )
 from apf_mujoco.bench.sweep.grid import SweepError, WorldKey
+from apf_mujoco.bench.sweep.scenario_files import ScenarioFile
 from apf_mujoco.bench.sweep.world import run_world
 from apf_mujoco.output import SIGNALS
 
@@ -38,7 +44,14 @@ def _worker_init(pdeathsig: bool = True) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-Job = tuple[WorldKey, Mapping[str, Any]]
+Job = tuple[WorldKey, Mapping[str, Any]] | tuple[WorldKey, Mapping[str, Any], ScenarioFile | None]
+
+
+def _args(job: Job) -> tuple[Any, ...]:
+    """:func:`run_world`'s arguments of a job: ``(key, settings)``, and the source of a
+    scenario file's world."""
+    key, settings, *rest = job
+    return (key, settings) if not rest or rest[0] is None else (key, settings, rest[0])
 
 
 class InProcess:
@@ -48,8 +61,8 @@ class InProcess:
 
     def results(self, jobs: Iterable[Job]) -> Iterator[dict[str, Any]]:
         """The row of every job, as each finishes."""
-        for key, settings in jobs:
-            yield run_world(key, settings)
+        for job in jobs:
+            yield run_world(*_args(job))
 
     def close(self, *, abort: bool = False) -> None:
         """Nothing to clean up."""
@@ -77,9 +90,9 @@ class LocalPool:
         it = iter(jobs)
 
         def fill() -> None:
-            for key, settings in it:
+            for job in it:
                 with no_sigint_in_workers():
-                    self.pending.add(self.pool.submit(run_world, key, settings))
+                    self.pending.add(self.pool.submit(run_world, *_args(job)))
                 if len(self.pending) >= self.window:
                     return
 
@@ -121,6 +134,7 @@ class RayCluster:
         self.window = max(2, 2 * cpus)
         self.task = ray.remote(num_cpus=1)(run_world)
         self.pending: dict[Any, WorldKey] = {}
+        self.sources: dict[str, Any] = {}  # a scenario file's family -> its object ref
 
     def _connect(self, address: str, jobs: int) -> None:
         kw: dict[str, Any] = {"logging_level": logging.WARNING, "include_dashboard": False}
@@ -146,8 +160,14 @@ class RayCluster:
         it = iter(jobs)
 
         def fill() -> None:
-            for key, settings in it:
-                self.pending[self.task.remote(tuple(key), dict(settings))] = key
+            for job in it:
+                key, settings, *source = _args(job)
+                if source:  # stored once per file, passed by reference
+                    f = source[0]
+                    if f.family not in self.sources:
+                        self.sources[f.family] = ray.put(f)
+                    source = [self.sources[f.family]]
+                self.pending[self.task.remote(tuple(key), dict(settings), *source)] = key
                 if len(self.pending) >= self.window:
                     return
 
@@ -167,6 +187,7 @@ class RayCluster:
                 with contextlib.suppress(Exception):
                     ray.cancel(ref, force=True)
         self.pending.clear()
+        self.sources.clear()
         if self.owned:
             ray.shutdown()
 

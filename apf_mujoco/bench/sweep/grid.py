@@ -8,18 +8,32 @@ fields), so a world's shard depends on nothing but its key and N. A bad
 option is a :class:`SweepError` naming it; so is a grid of more than
 :data:`MAX_WORLDS` worlds (counted, not built). A shard's worlds are picked
 from the grid as it is enumerated, so the whole grid is never held.
+
+The user's own scenario files (``scenarios``, ``--scenarios FILE ...``) join the
+grid as families ``file:<name>`` of one world each
+(:mod:`~apf_mujoco.bench.sweep.scenario_files`): x planners x knowledge levels,
+not x sizes x seeds (their keys have the world's larger side and seed 0). They
+are loaded and validated when the :class:`SweepConfig` is made, and come first
+in the grid's order.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import os
 import zlib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from apf_mujoco.bench.families import FAMILIES, MAX_SIZE, MIN_SIZE
+from apf_mujoco.bench.sweep.scenario_files import (
+    ScenarioFile,
+    ScenarioFileError,
+    is_file_family,
+    load_scenario_files,
+)
 from apf_mujoco.planning.mechanisms import MECHANISMS
 from apf_mujoco.planning.planners import PLANNERS
 from apf_mujoco.planning.replanning import REPLANNERS
@@ -79,7 +93,10 @@ class WorldKey(NamedTuple):
         return zlib.crc32(text.encode()) % n  # as _shard_keys computes it, in parts
 
     def label(self) -> str:
-        """``maze 20 m seed 3 improved-apf-rs known (plan)``."""
+        """``maze 20 m seed 3 improved-apf-rs known (plan)``; a scenario file's world
+        ``file:maze improved-apf-rs known (plan)``."""
+        if is_file_family(self.family):
+            return f"{self.family} {self.planner} {self.knowledge} ({self.mode})"
         return (
             f"{self.family} {self.size:g} m seed {self.seed} {self.planner} "
             f"{self.knowledge} ({self.mode})"
@@ -141,6 +158,8 @@ class SweepConfig:
     """The grid of a sweep and the settings every one of its worlds is run with.
 
     ``seeds`` is the half-open range ``(A, B)``; ``shard`` is ``(i, N)``.
+    ``scenarios`` are scenario files, each a family ``file:<name>`` of one world
+    (loaded and validated here; ``families`` may then be empty).
     ``time_limit`` (simulated s per case, ``run`` mode) of ``None`` keeps the
     cases' own (120 s); ``rules`` of ``None`` the default :class:`Tuning` rules.
     Bad values raise :class:`SweepError` naming the option.
@@ -161,12 +180,19 @@ class SweepConfig:
     shard: tuple[int, int] = (0, 1)
     #: Moving cylinders across the cases' ways (the families' ``movers`` option).
     movers: int = 0
+    #: Scenario files (paths, or packaged examples' names), each a family ``file:<name>``.
+    scenarios: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         for name in ("families", "planners", "knowledge", "without"):
             value = getattr(self, name)
             set_(self, name, _unique((value,) if isinstance(value, str) else value))
+        paths = (self.scenarios,) if isinstance(self.scenarios, (str, bytes)) else self.scenarios
+        try:
+            set_(self, "scenarios", _unique(os.fsdecode(p) for p in paths))
+        except TypeError:
+            raise SweepError("--scenarios", f"expected file names, got {paths!r}") from None
         try:
             set_(self, "sizes", _unique(float(s) for s in self.sizes))
         except (TypeError, ValueError):
@@ -175,6 +201,21 @@ class SweepConfig:
         set_(self, "shard", tuple(self.shard))
         self.check()
         self._check_movers()
+        try:
+            files = load_scenario_files(self.scenarios)
+        except ScenarioFileError as err:
+            raise SweepError("--scenarios", str(err)) from None
+        set_(self, "_files", files)
+        set_(self, "_by_family", {f.family: f for f in files})
+
+    @property
+    def files(self) -> tuple[ScenarioFile, ...]:
+        """The scenario files, loaded, in the order given."""
+        return self._files  # type: ignore[attr-defined]
+
+    def source_of(self, key: WorldKey) -> ScenarioFile | None:
+        """The scenario file of ``key``'s world (None for a generated family's)."""
+        return self._by_family.get(key.family)  # type: ignore[attr-defined]
 
     def check(self) -> None:
         """Raise :class:`SweepError` naming the first bad option."""
@@ -185,7 +226,8 @@ class SweepConfig:
                 what = f"unknown {bad[0]!r}" if bad else "none given"
                 raise SweepError(option, f"{what}; choose from {', '.join(map(str, known))}")
 
-        each("--families", self.families, FAMILIES)
+        if self.families or not self.scenarios:
+            each("--families", self.families, FAMILIES)
         each("--planners", self.planners, PLANNERS)
         each("--knowledge", self.knowledge, KNOWLEDGE_LEVELS)
         if self.mode not in MODES:
@@ -246,11 +288,13 @@ class SweepConfig:
                 )
 
     def grid_size(self) -> int:
-        """The worlds of the whole grid (all shards), counted without making them."""
+        """The worlds of the whole grid (all shards), counted without making them (nor
+        loading the scenario files)."""
         a, b = self.seeds
-        return (b - a) * math.prod(
-            map(len, (self.families, self.sizes, self.planners, self.knowledge))
-        )
+        per_world = len(self.planners) * len(self.knowledge)
+        return (b - a) * len(self.families) * len(self.sizes) * per_world + len(
+            self.scenarios
+        ) * per_world
 
     def _check_grid_size(self) -> None:
         n = self.grid_size()
@@ -300,8 +344,17 @@ class SweepConfig:
             [k for k in KNOWLEDGE_LEVELS if k in self.knowledge],
         )
 
+    def _file_keys(self) -> Iterator[WorldKey]:
+        """The worlds of the scenario files: each file x planners x knowledge levels."""
+        _, _, planners, knowledge = self._order()
+        for f in self.files:
+            for p in planners:
+                for k in knowledge:
+                    yield WorldKey(self.mode, f.family, f.size, 0, p, k)
+
     def _keys(self) -> Iterator[WorldKey]:
         """Every world of the whole grid, made one by one in :meth:`grid` order."""
+        yield from self._file_keys()
         families, sizes, planners, knowledge = self._order()
         for seed in range(*self.seeds):
             for f in families:
@@ -311,9 +364,10 @@ class SweepConfig:
                             yield WorldKey(self.mode, f, s, seed, p, k)
 
     def grid(self) -> list[WorldKey]:
-        """Every world of the whole grid (all shards), in the order they are run: seed,
-        then family, size, planner and knowledge (each in its canonical order), so an
-        interrupted sweep has every family of its first seeds."""
+        """Every world of the whole grid (all shards), in the order they are run: the
+        scenario files' (in the order given), then by seed, then family, size, planner
+        and knowledge (each in its canonical order), so an interrupted sweep has every
+        family of its first seeds."""
         return list(self._keys())
 
     def worlds(self) -> list[WorldKey]:
@@ -327,6 +381,7 @@ class SweepConfig:
         i, n = self.shard
         if n == 1:
             return tuple(self._keys())
+        out = [k for k in self._file_keys() if k.shard(n) == i]
         families, sizes, planners, knowledge = self._order()
         # WorldKey.shard's CRC-32, in parts: the text up to the seed once per family and
         # size, the rest once per planner and knowledge level (crc32 is incremental)
@@ -334,7 +389,6 @@ class SweepConfig:
             (f, s, zlib.crc32(f"{self.mode}|{f}|{s!r}|".encode())) for f in families for s in sizes
         ]
         tails = [(p, k, f"|{p}|{k}".encode()) for p in planners for k in knowledge]
-        out = []
         for seed in range(*self.seeds):
             digits = str(seed).encode()
             for f, s, head in heads:

@@ -17,6 +17,7 @@ from typing import Any
 
 from apf_mujoco.bench.families import FAMILIES
 from apf_mujoco.bench.sweep.grid import MODES
+from apf_mujoco.bench.sweep.scenario_files import family_problem, is_file_family
 from apf_mujoco.planning.planners import PLANNERS
 from apf_mujoco.planning.scenario import KNOWLEDGE_LEVELS
 
@@ -124,6 +125,24 @@ def _text_problem(field: str, value: Any) -> str | None:
     return None
 
 
+def _family_problem(row: Mapping[str, Any]) -> str | None:
+    """``family``: a generated family of this version, or a scenario file's
+    (``file:<name>``, whose row names the file and the SHA-256 of its bytes)."""
+    family = row["family"]
+    if not (isinstance(family, str) and is_file_family(family)):
+        return _name_problem("family", family, FAMILIES)
+    why = family_problem(family)
+    if why:
+        return f"family: {why}, got {_json_text(family)}"
+    why = _text_problem("scenario_file", row.get("scenario_file"))
+    if why:
+        return why
+    sha = row.get("scenario_sha256")
+    if not (isinstance(sha, str) and len(sha) == 64 and all(c in "0123456789abcdef" for c in sha)):
+        return f"scenario_sha256: expected 64 hexadecimal digits, got {_json_text(sha)}"
+    return None
+
+
 def _key_problem(row: Mapping[str, Any]) -> str | None:
     """The world key's fields: known names, a finite size > 0, a whole seed >= 0."""
     for field, known in (
@@ -134,7 +153,7 @@ def _key_problem(row: Mapping[str, Any]) -> str | None:
     ):
         if field not in row:
             return f"no {field!r}"
-        why = _name_problem(field, row[field], known)
+        why = _family_problem(row) if field == "family" else _name_problem(field, row[field], known)
         if why:
             return why
     for field in ("size", "seed"):
@@ -179,8 +198,10 @@ def row_problem(row: Any) -> str | None:
 
     Every field a reader of the file uses is checked, with its type: the
     format, the world key (``mode``, ``family``, ``planner`` and ``knowledge``
-    names of this version, ``size`` a number > 0, ``seed`` a whole number
-    >= 0), ``settings`` (an object), ``error`` (absent, null or a string) and
+    names of this version -- or a scenario file's family ``file:<name>``, with
+    ``scenario_file`` (a string) and ``scenario_sha256`` (64 hexadecimal digits)
+    --, ``size`` a number > 0, ``seed`` a whole number >= 0), ``settings``
+    (an object), ``error`` (absent, null or a string) and
     each record of ``cases``: ``success`` (true or false), ``collided``
     (true or false when there), ``optimum_status`` (a string when there), the
     numbers ``ratio``, ``plan_time_ms``, ``sim_time_s``, ``control_steps``,

@@ -21,6 +21,7 @@ from typing import Any
 from apf_mujoco import __version__
 from apf_mujoco.bench.sweep.executors import InProcess, LocalPool, RayCluster, make_executor
 from apf_mujoco.bench.sweep.grid import SweepConfig, SweepError
+from apf_mujoco.bench.sweep.scenario_files import ScenarioFileError, check_unchanged
 from apf_mujoco.bench.sweep.store import SweepFile, _check_settings, check_output
 
 
@@ -65,7 +66,8 @@ def run_sweep(
     is written. Everything is checked before any world runs: the options
     (:class:`SweepConfig`), the output (a ``.jsonl`` file that can be written,
     not locked, holding only sweep rows, those of this mode with these
-    settings; :class:`SweepError` naming ``--out``). An interruption
+    settings; :class:`SweepError` naming ``--out``), and that the scenario files
+    are those the rows of their worlds were run from (``--scenarios``). An interruption
     (``KeyboardInterrupt``, :class:`~apf_mujoco.output.Interrupted`) ends the
     workers and leaves only complete lines in ``out``.
     """
@@ -80,11 +82,15 @@ def run_sweep(
     failed = True
     try:
         _check_settings(sink.rows.values(), config.mode, settings, repr(str(out)))
+        try:
+            check_unchanged(sink.rows.values(), config.mode, config.files, repr(str(out)))
+        except ScenarioFileError as err:
+            raise SweepError("--scenarios", str(err)) from None
         keys = config.worlds()
         todo = [k for k in keys if k not in sink.rows]
         if todo:
             ex = make_executor(jobs, ray) if own else executor
-            for row in ex.results((k, settings) for k in todo):
+            for row in ex.results((k, settings, config.source_of(k)) for k in todo):
                 if row.get("version") != __version__:
                     raise SweepError(
                         "--ray" if ray else "--jobs",

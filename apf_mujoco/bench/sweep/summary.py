@@ -3,8 +3,8 @@
 :func:`summarize` counts worlds, cases and successes and takes the mean and
 largest length / optimal over the successful cases with an optimum;
 :func:`summary_markdown` turns it into a table per mode, with notes on the
-settings, the worlds that could not be generated and the cases without an
-optimum.
+settings, the scenario files, the worlds that could not be generated and the
+cases without an optimum.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from typing import Any
 
 from apf_mujoco.bench.families import FAMILIES
 from apf_mujoco.bench.sweep.grid import MODES, key_of
+from apf_mujoco.bench.sweep.scenario_files import is_file_family
 from apf_mujoco.planning.planners import PLANNERS
 from apf_mujoco.planning.scenario import KNOWLEDGE_LEVELS
 
@@ -31,6 +32,7 @@ def _group_order(row: Mapping[str, Any]) -> tuple:
     return (
         index(MODES, row["mode"]),
         index(FAMILIES, row["family"]),
+        row["family"],  # scenario files' families (file:<name>) by name, after the others
         float(row["size"]),
         index(PLANNERS, row["planner"]),
         row["planner"],
@@ -179,6 +181,15 @@ def _footnotes(rows: Sequence[Mapping[str, Any]]) -> list[str]:
     for mode, s in settings.items():
         shown = ", ".join(f"{k}={v!r}" for k, v in s.items())
         lines.append(f"Settings ({mode}): {shown}.")
+    files = {r["family"]: r["scenario_file"] for r in rows if is_file_family(r["family"])}
+    if files:
+        lines.append(
+            "Scenario files: "
+            + ", ".join(f"{family} ({path})" for family, path in sorted(files.items()))
+            + "; each is one world, every case of the file, with the file's robot (the "
+            "settings' cases and robot_radius are the generated families'), its size "
+            "the world's larger side."
+        )
     errors = [f"{key_of(r).label()}: {r['error']}" for r in rows if r.get("error")]
     if errors:
         lines.append("Worlds not generated: " + "; ".join(errors) + ".")

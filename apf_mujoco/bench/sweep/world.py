@@ -25,8 +25,9 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from apf_mujoco import __version__
-from apf_mujoco.bench.sweep.grid import WorldKey
+from apf_mujoco.bench.sweep.grid import SweepError, WorldKey
 from apf_mujoco.bench.sweep.rows import SWEEP_FORMAT, _json_safe
+from apf_mujoco.bench.sweep.scenario_files import ScenarioFile, file_world, is_file_family
 from apf_mujoco.planning.scenario import Tuning
 
 
@@ -144,16 +145,26 @@ def _stood_still_s(ep: Any) -> float:
     return float(steps * ep.sim_time_s / ep.n_control_steps)
 
 
-def run_world(key: WorldKey | Sequence[Any], settings: Mapping[str, Any]) -> dict[str, Any]:
+def run_world(
+    key: WorldKey | Sequence[Any],
+    settings: Mapping[str, Any],
+    source: ScenarioFile | None = None,
+) -> dict[str, Any]:
     """One world of a sweep: generate it, plan or drive each case, return its row.
 
     ``key`` is a :class:`WorldKey` (or its fields), ``settings`` those of
-    :meth:`~apf_mujoco.bench.sweep.grid.SweepConfig.settings`. The row is a function
-    of both only (but for :data:`~apf_mujoco.bench.sweep.rows.TIMING_KEYS`). A world
-    that cannot be generated, or a case the planner refuses, is recorded with an
-    ``error`` message rather than raised.
+    :meth:`~apf_mujoco.bench.sweep.grid.SweepConfig.settings`; a scenario file's
+    world (family ``file:<name>``) needs its ``source``, whose every case is run
+    (at the key's knowledge level), and its row records the file
+    (``scenario_file``, as given) and the SHA-256 of its bytes (``scenario_sha256``).
+    The row is a function of these only (but for
+    :data:`~apf_mujoco.bench.sweep.rows.TIMING_KEYS`). A world that cannot be
+    generated, or a case the planner refuses, is recorded with an ``error``
+    message rather than raised.
     """
     key = WorldKey(*key)
+    if is_file_family(key.family) and (source is None or source.family != key.family):
+        raise SweepError("--scenarios", f"no scenario file given for {key.label()}")
     t0 = time.perf_counter()
     row: dict[str, Any] = {
         "sweep_format": SWEEP_FORMAT,
@@ -165,8 +176,14 @@ def run_world(key: WorldKey | Sequence[Any], settings: Mapping[str, Any]) -> dic
         "obstacles": None,
         "cases": [],
     }
+    if source is not None:
+        row.update(scenario_file=source.path, scenario_sha256=source.sha256)
     try:
-        scn = _generate(key, settings)
+        scn = (
+            _generate(key, settings)
+            if source is None
+            else file_world(source.scenario, key.knowledge)
+        )
     except ValueError as err:  # GenerationError: no such world within max_tries
         row["error"] = f"{type(err).__name__}: {err}"
         row["wall_time_s"] = time.perf_counter() - t0

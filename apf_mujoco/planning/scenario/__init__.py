@@ -17,7 +17,9 @@ described without building their full text. YAML is read by libyaml
 both read the same documents.
 
 Conventions: lengths in metres, angles in radians, speeds in m/s; the world frame
-has its origin at the lower-left corner of the world, x to the right, y up.
+has its origin at the lower-left corner of the world, x to the right, y up. The
+optional ``world.origin`` (our extension) places that corner in a map frame (an
+imported ROS map's ``map`` frame): :attr:`Scenario.origin`, :class:`World`.
 
 The package holds one idea per module: :mod:`.types` (the data types, with
 :mod:`.shapes` for the obstacles and :mod:`.tuning` for :class:`Tuning`),
@@ -60,8 +62,20 @@ from apf_mujoco.planning.scenario.shapes import (
 from apf_mujoco.planning.scenario.tuning import RULE_SETS as RULE_SETS
 from apf_mujoco.planning.scenario.tuning import Tuning, TuningError
 from apf_mujoco.planning.scenario.types import KNOWLEDGE_LEVELS as KNOWLEDGE_LEVELS
-from apf_mujoco.planning.scenario.types import Case, Knowledge, Params, Robot, Scenario, Sensing
-from apf_mujoco.planning.scenario.validate import scenario_from_dict
+from apf_mujoco.planning.scenario.types import (
+    Case,
+    Knowledge,
+    Params,
+    Robot,
+    Scenario,
+    Sensing,
+    World,
+)
+from apf_mujoco.planning.scenario.validate import (
+    default_time_limit,
+    scenario_from_dict,
+    scenario_with_case,
+)
 
 __all__ = [
     "Box",
@@ -79,6 +93,9 @@ __all__ = [
     "Sensing",
     "Tuning",
     "TuningError",
+    "World",
+    "default_time_limit",
     "load_scenario",
     "scenario_from_dict",
+    "scenario_with_case",
 ]

@@ -35,6 +35,9 @@ MAX_ROBOT_RADIUS = 100.0
 #: Largest magnitude of any other number: coordinates, sizes, radii, speeds,
 #: ``params`` and ``sensing.range``.
 MAX_MAGNITUDE = 1.0e6
+#: Largest ``tuning.inflation`` (m): a preferred clearance, not a room size (the
+#: geodesic grid looks at every obstacle within it of each cell).
+MAX_INFLATION = 5.0
 #: Most APF steps around the world's border: world perimeter / ``params.step``
 #: (a 10 km square world at a step of 1 cm, a 10 m one at 10 micrometres).
 MAX_PERIMETER_STEPS = 4_000_000

@@ -168,6 +168,8 @@ class _Prescan:
         if isinstance(event, yaml.AliasEvent):
             self.alias(event, field)
             return
+        if not is_key and isinstance(event, yaml.ScalarEvent) and not event.style:
+            _check_yaml11_number(self.loader, event, self.source, field)
         limit = self.digit_limit
         if limit and isinstance(event, yaml.ScalarEvent) and len(event.value) > limit:
             owner = self.stack[-1].field if is_key else field
@@ -256,6 +258,32 @@ class _Prescan:
 
 
 _INT_TAG = "tag:yaml.org,2002:int"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+
+#: Plain scalars that are numbers only in YAML 1.1, which PyYAML reads: base 60
+#: (``1:30`` is 90), a leading zero (``017`` is octal 15), binary (``0b101``)
+#: and digit groups (``1_000``). YAML 1.2 and JSON read them as text or as
+#: other numbers, so another reader of the same file would see something else.
+_YAML11_ONLY_NUMBER = re.compile(r"[-+]?(?:.*[:_].*|0[0-9].*|0b.*)")
+
+
+def _check_yaml11_number(loader: Any, event: yaml.ScalarEvent, source: str, field: str) -> None:
+    """A plain scalar that only YAML 1.1 reads as a number (:data:`_YAML11_ONLY_NUMBER`):
+    an error naming its field, instead of a value other readers would not see."""
+    value = event.value
+    if not value or value[-1] not in "0123456789" or not _YAML11_ONLY_NUMBER.fullmatch(value):
+        return
+    tag = loader.resolve(yaml.ScalarNode, value, event.implicit)
+    grouped = ":" in value or "_" in value
+    if not (tag == _INT_TAG or (tag == _FLOAT_TAG and grouped)):
+        return  # a float with a leading zero (017.5) is the same number in YAML 1.2
+    raise ScenarioError(
+        source,
+        field,
+        f"{value} is a number only in YAML 1.1 (base 60, octal, binary or digit groups), "
+        "which YAML 1.2 and JSON read otherwise; write it as a plain decimal number "
+        f"(or quote it if it is text), at {_where(event.start_mark)}",
+    )
 
 
 def _check_int_digits(

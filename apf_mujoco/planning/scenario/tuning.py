@@ -17,6 +17,7 @@ from apf_mujoco.planning.mechanisms import MECHANISMS, unknown_mechanisms
 from apf_mujoco.planning.scenario.errors import _describe, _short
 from apf_mujoco.planning.scenario.limits import (
     MAX_GEODESIC_CELLS,
+    MAX_INFLATION,
     MAX_MAGNITUDE,
     MAX_NARROWER_WALLS,
     MAX_TUNING_INT,
@@ -147,6 +148,13 @@ class Tuning:
     #: Before RS, a later point of the APF sequence within this distance (m) of
     #: an earlier one cuts the loop in between (where the chord keeps clear).
     loop_erasure_radius: float = 1.0
+    #: The footprint's inflation margin (m; Nav2's ``inflation_radius`` idea):
+    #: rules "ours" prefer a clearance of ``max(D0, inflation)`` between the
+    #: robot's disc and every obstacle -- the geodesic's cost, RS's chord test
+    #: and the clearance smoothing after RS (:mod:`apf_mujoco.planning.inflation`)
+    #: keep it where the free space allows and pass narrower gaps in their
+    #: middle. 0 (default) is off; rules "paper" ignore it (RS keeps ``D0``).
+    inflation: float = 0.0
 
     #: Rule set: ``"ours"`` (default) or ``"paper"`` -- the paper's rules alone
     #: (Fig. 7's shorter side, greedy RS at exactly D0), as this package had them
@@ -180,6 +188,13 @@ class Tuning:
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
                 raise TuningError(f"{name}: must be a finite number, got {_short(v)}")
+            if f.name == "inflation":
+                if not 0 <= v <= MAX_INFLATION:
+                    raise TuningError(
+                        f"{name}: must be in [0, {MAX_INFLATION:g}] m, got {_short(v)}"
+                    )
+                object.__setattr__(self, f.name, float(v))
+                continue
             if v <= 0:
                 raise TuningError(f"{name}: must be > 0, got {_short(v)}")
             if f.name.endswith("_fraction") and v > 1:

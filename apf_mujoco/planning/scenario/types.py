@@ -59,6 +59,28 @@ class Sensing:
 
 
 @dataclass(frozen=True)
+class World:
+    """The world rectangle ``[0, w] x [0, h]`` and where it lies in a map frame.
+
+    ``origin`` (the scenario file's ``world.origin``, our extension; default
+    ``(0, 0)``) is the map-frame position of the world's lower-left corner, the
+    world's (0, 0): an imported ROS map keeps its ``map`` frame this way. The
+    map frame is the world frame shifted by ``origin`` (no rotation, no scale).
+    """
+
+    size: Point
+    origin: Point = (0.0, 0.0)
+
+    def to_map(self, point: Sequence[float]) -> Point:
+        """The map-frame position of the world point ``point``."""
+        return (float(point[0]) + self.origin[0], float(point[1]) + self.origin[1])
+
+    def to_world(self, point: Sequence[float]) -> Point:
+        """The world position of the map-frame point ``point``."""
+        return (float(point[0]) - self.origin[0], float(point[1]) - self.origin[1])
+
+
+@dataclass(frozen=True)
 class Case:
     """One planning query: drive from ``start`` to ``goal`` (the target's start)."""
 
@@ -84,6 +106,13 @@ class Scenario:
     cases: tuple[Case, ...]
     source: str = "<data>"
     tuning: Tuning = Tuning()  # noqa: RUF009  (frozen: one shared default is safe)
+    #: ``world.origin``: the map-frame position of the world's (0, 0) (see :class:`World`).
+    origin: Point = (0.0, 0.0)
+
+    @property
+    def world(self) -> World:
+        """The world's size and its ``origin`` in the map frame."""
+        return World(size=self.world_size, origin=self.origin)
 
     def case(self, name: str) -> Case:
         """The case called ``name``; :class:`ScenarioError` if there is none."""
@@ -105,6 +134,25 @@ class Scenario:
         if isinstance(names, str):
             names = [names]
         return tuple(self.case(n) for n in dict.fromkeys(names))
+
+    def with_knowledge(self, knowledge: str, names: Sequence[str] | None = None) -> Scenario:
+        """A copy in which every case (only those in ``names`` when given) has the
+        knowledge level ``knowledge`` (``known``, ``partial`` or ``unknown``);
+        :class:`ScenarioError` naming ``knowledge`` for another value."""
+        if not isinstance(knowledge, str) or knowledge not in KNOWLEDGE_LEVELS:
+            raise ScenarioError(
+                self.source,
+                "knowledge",
+                f"must be one of {', '.join(KNOWLEDGE_LEVELS)}, got {_short(knowledge)}",
+            )
+        chosen = None if names is None else {c.name for c in self.select_cases(names)}
+        cases = tuple(
+            dataclasses.replace(c, knowledge=knowledge)  # type: ignore[arg-type]
+            if chosen is None or c.name in chosen
+            else c
+            for c in self.cases
+        )
+        return dataclasses.replace(self, cases=cases)
 
     def with_params(self, **changes: float) -> Scenario:
         """A copy with some planner parameters changed (each finite and > 0)."""

@@ -341,10 +341,11 @@ class _Checker(_FieldChecker):
     def scenario(self, data: object) -> Scenario:
         top = self.top(data)
         name = self.name(top["name"], "name")
-        world = self.mapping(top["world"], "world", ("size",))
+        world = self.mapping(top["world"], "world", ("size",), ("origin",))
         world_size = self.point(
             world["size"], "world.size", positive=True, maximum=MAX_WORLD_SIDE, bound="each side"
         )
+        origin = self.optional(world, "origin", "world", self.point, (0.0, 0.0))
         robot = self.robot(self.section(top, "robot"))
         params = self.params(self.section(top, "params"))
         tuning = self.tuning(self.section(top, "tuning"))
@@ -363,9 +364,65 @@ class _Checker(_FieldChecker):
             cases=self.cases(top, world_size, robot, obstacles, moving),
             source=self.source,
             tuning=tuning,
+            origin=origin,
         )
 
 
 def scenario_from_dict(data: object, source: str = "<data>") -> Scenario:
     """Validate parsed scenario data (as from YAML/JSON) and build a :class:`Scenario`."""
     return _Checker(source).scenario(data)
+
+
+def default_time_limit(scenario: Scenario) -> float:
+    """The time limit of a case added to ``scenario`` (:func:`scenario_with_case`): the
+    format's default 120 s, or, in a large world, long enough to drive twice its
+    width plus height at ``robot.max_speed`` (at most ``MAX_TIME_LIMIT``)."""
+    w, h = scenario.world_size
+    need = 2.0 * (w + h) / scenario.robot.max_speed
+    return float(min(MAX_TIME_LIMIT, max(120.0, math.ceil(need))))
+
+
+def scenario_with_case(
+    scenario: Scenario,
+    name: str,
+    start: Sequence[float],
+    goal: Sequence[float],
+    *,
+    knowledge: str = "known",
+    time_limit: float | None = None,
+    field: str = "case",
+) -> tuple[Scenario, Case]:
+    """``scenario`` with one more case, and that case: ``name`` from ``start`` to
+    ``goal`` (world coordinates; convert map-frame points with
+    :meth:`~apf_mujoco.planning.scenario.types.World.to_world` first).
+
+    The case is checked as a file's case is (a unique printable name, points of
+    two finite numbers inside the world and at least ``robot.radius`` from its
+    border and every obstacle, a knowledge level, at most ``MAX_CASES`` cases);
+    a violation is a :class:`~apf_mujoco.planning.scenario.errors.ScenarioError`
+    naming ``field`` (``field.start``, ...). ``time_limit`` defaults to
+    :func:`default_time_limit`.
+    """
+    checker = _Checker(scenario.source)
+    if len(scenario.cases) >= MAX_CASES:
+        raise checker.fail(field, f"too many cases: a scenario holds at most {MAX_CASES}")
+    name = checker.name(name, _join(field, "name"))
+    if any(c.name == name for c in scenario.cases):
+        raise checker.fail(_join(field, "name"), f"the scenario has a case {_short(name)} already")
+    shapes = _Shapes(scenario.obstacles, scenario.moving_obstacles)
+    points = []
+    for label, value in (("start", start), ("goal", goal)):
+        if hasattr(value, "tolist"):  # a numpy array or scalar
+            value = value.tolist()
+        p = checker.point(value, _join(field, label))
+        checker.clearance(p, _join(field, label), scenario.world_size, scenario.robot, shapes)
+        points.append(p)
+    if not isinstance(knowledge, str) or knowledge not in KNOWLEDGE_LEVELS:
+        raise checker.fail(
+            _join(field, "knowledge"),
+            f"must be one of {', '.join(KNOWLEDGE_LEVELS)}, got {_describe(knowledge)}",
+        )
+    limit = default_time_limit(scenario) if time_limit is None else time_limit
+    limit = checker.bounded(MAX_TIME_LIMIT, " s")(limit, _join(field, "time_limit"))
+    case = Case(name, points[0], points[1], knowledge, None, limit)  # type: ignore[arg-type]
+    return dataclasses.replace(scenario, cases=(*scenario.cases, case)), case

@@ -1,4 +1,4 @@
-"""Offscreen rendering of episodes to MP4 that a person can read (OSMesa headless).
+"""Offscreen rendering of episodes to MP4 that a person can read (EGL or OSMesa headless).
 
 * :mod:`~apf_mujoco.sim.render.camera` -- the cameras; the top-down one fitted to
   the world and the frame;
@@ -13,17 +13,20 @@
   through ffmpeg;
 * :mod:`~apf_mujoco.sim.render.recording` -- :class:`VideoObserver` and
   :func:`record_episode`: an episode to a video;
+* :mod:`~apf_mujoco.sim.render.gl_backend` -- the OpenGL backend, chosen when the
+  first renderer is made (:func:`choose_backend`), and :class:`OffscreenRenderer`;
 * :mod:`~apf_mujoco.sim.render.errors` -- :class:`RenderError`, with how to get
   an offscreen OpenGL context.
 
-Headless machines: importing :mod:`apf_mujoco.sim` selects OSMesa
-(``MUJOCO_GL=osmesa``) when there is no display and the user chose no backend.
+Headless machines: nothing sets a GL backend on import. The first renderer uses the
+user's ``MUJOCO_GL`` if set, else (Linux, no display) EGL where it works, else OSMesa.
 """
 
 from __future__ import annotations
 
 from apf_mujoco.sim.render.camera import CAMERAS, metres_per_pixel
 from apf_mujoco.sim.render.errors import RenderError
+from apf_mujoco.sim.render.gl_backend import OffscreenRenderer, choose_backend
 from apf_mujoco.sim.render.overlays import (
     Boxes,
     OverlayState,
@@ -78,6 +81,7 @@ __all__ = [
     "Boxes",
     "EpisodeRenderer",
     "Hud",
+    "OffscreenRenderer",
     "OverlayState",
     "OverlayStyle",
     "RenderError",
@@ -89,6 +93,7 @@ __all__ = [
     "add_robot_marker",
     "add_square",
     "add_target_marker",
+    "choose_backend",
     "draw_overlays",
     "metres_per_pixel",
     "polyline_boxes",

@@ -1,4 +1,6 @@
-"""Frames of a scene: :class:`EpisodeRenderer` wraps :class:`mujoco.Renderer`.
+"""Frames of a scene: :class:`EpisodeRenderer`, on an
+:class:`~apf_mujoco.sim.render.gl_backend.OffscreenRenderer` (whose GL backend is
+chosen when the first one is made).
 
 Each frame it updates the scene from the simulation, adds the overlay geoms
 (:mod:`apf_mujoco.sim.render.overlays`) to the :class:`mujoco.MjvScene`,
@@ -13,8 +15,6 @@ top-down camera is fitted to the frame's aspect ratio.
 
 from __future__ import annotations
 
-import warnings
-
 import mujoco
 import numpy as np
 
@@ -26,6 +26,7 @@ from apf_mujoco.sim.render.camera import (
     metres_per_pixel,
 )
 from apf_mujoco.sim.render.errors import RenderError, _gl_help
+from apf_mujoco.sim.render.gl_backend import OffscreenRenderer
 from apf_mujoco.sim.render.overlays import OverlayState, draw_overlays
 from apf_mujoco.sim.render.panel import Hud
 from apf_mujoco.sim.render.style import LEGEND, OverlayStyle
@@ -64,7 +65,7 @@ class EpisodeRenderer:
         model = scene.model
         # Multisampling costs OSMesa (software GL) 4x in fill rate: off unless asked.
         model.vis.quality.offsamples = 4 if antialias else 0
-        # mujoco.Renderer needs an offscreen framebuffer at least as large as the frame.
+        # the offscreen framebuffer must be at least as large as the frame
         model.vis.global_.offwidth = max(int(model.vis.global_.offwidth), width)
         model.vis.global_.offheight = max(int(model.vis.global_.offheight), height)
         case = scene.case
@@ -87,14 +88,11 @@ class EpisodeRenderer:
             ),
             show_rays=show_rays,
         )
-        try:
-            with warnings.catch_warnings():  # GLFW's own warnings would only add noise
-                warnings.simplefilter("ignore")
-                self._renderer = mujoco.Renderer(
-                    scene.model, height=height, width=width, max_geom=scene.model.ngeom + 3000
-                )
-        except Exception as e:  # no GL context: explain how to get one
-            raise RenderError(f"{_gl_help()} ({type(e).__name__}: {e})") from None
+        # no GL context: a RenderError saying how to get one
+        self._renderer = OffscreenRenderer(
+            scene.model, width, height, max_geom=scene.model.ngeom + 3000
+        )
+        self._backend: str = self._renderer.backend
         flags = self._renderer.scene.flags
         flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
@@ -117,6 +115,12 @@ class EpisodeRenderer:
         return self._state.driven
 
     @property
+    def gl_backend(self) -> str:
+        """The OpenGL backend of the frames: ``egl``, ``osmesa``, the user's ``MUJOCO_GL``,
+        or ``default`` (MuJoCo's own, with a display)."""
+        return self._backend
+
+    @property
     def style(self) -> OverlayStyle:
         """The overlay sizes (m) for this frame size and camera."""
         return self._state.style
@@ -136,7 +140,7 @@ class EpisodeRenderer:
         try:
             self._renderer.update_scene(scene.data, camera=self.camera, scene_option=self._option)
         except Exception as e:
-            raise RenderError(f"{_gl_help()} ({type(e).__name__}: {e})") from None
+            raise RenderError(f"{_gl_help(self.gl_backend)} ({type(e).__name__}: {e})") from None
         if self.overlays:
             draw_overlays(self._renderer.scene, scene, self._state)
         frame = self._renderer.render()
