@@ -117,3 +117,34 @@ def test_nothing_in_the_package_sets_a_gl_variable():
         for var in _GL_VARS:
             for pattern in (f'environ["{var}"] =', f"environ['{var}'] =", f'setdefault("{var}"'):
                 assert pattern not in text, f"{path.relative_to(root)} sets {var}"
+
+
+def test_a_mujoco_gl_that_mujoco_refuses_is_named_not_a_traceback(tmp_path):
+    from apf_mujoco.sim import mujoco_gl_problem
+
+    assert mujoco_gl_problem({}, "Linux") is None
+    assert mujoco_gl_problem({"MUJOCO_GL": " EGL "}, "Linux") is None
+    assert mujoco_gl_problem({"MUJOCO_GL": "disable"}, "Linux") is None
+    assert "MUJOCO_GL='bogus'" in mujoco_gl_problem({"MUJOCO_GL": "bogus"}, "Linux")
+    assert mujoco_gl_problem({"MUJOCO_GL": "egl"}, "Darwin") is not None  # Linux only
+    # import mujoco raises RuntimeError on it: run (video or not), sweep --mode run and
+    # reproduce load MuJoCo, so they name it first (a fresh process: mujoco not loaded)
+    env = {k: v for k, v in os.environ.items() if k not in _GL_VARS}
+    env["MUJOCO_GL"] = "bogus"
+    main = "from apf_mujoco.cli import main; raise SystemExit(main())"
+    for args in (
+        ["run", "paper_like", "--case", "c1", "--no-progress"],
+        ["sweep", "--mode", "run", "--scenarios", "traps", "--out", "x.jsonl", "--jobs", "1"],
+    ):
+        out = subprocess.run(
+            [sys.executable, "-c", main, *args],
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=tmp_path,
+            timeout=600,
+            check=False,
+        )
+        assert out.returncode == 2, out.stderr[-2000:]
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and "MUJOCO_GL='bogus'" in lines[0], out.stderr[-2000:]

@@ -169,3 +169,17 @@ def test_the_scenario_files_block_sets_and_checks_it():
     with pytest.raises(ScenarioError, match=r"tuning\.inflation"):
         scenario_from_dict({**data, "tuning": {"inflation": -1}})
     assert Tuning(inflation=1).as_dict()["inflation"] == 1.0
+
+
+@pytest.mark.parametrize("value", ["-0.1", "5.5", "nan", "inf", "abc"])
+def test_import_map_inflation_out_of_range_names_the_option(tmp_path, capsys, value):
+    """``import-map --inflation`` takes what ``tuning.inflation`` takes ([0, 5] m): a
+    value beyond is an error naming ``--inflation``, before the map is read."""
+    from apf_mujoco import cli
+
+    out = tmp_path / "o.yaml"
+    code = cli.main(["import-map", "missing.map", f"--inflation={value}", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "argument --inflation" in err and "[0, 5]" in err, err
+    assert not out.exists()

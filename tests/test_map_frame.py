@@ -267,10 +267,12 @@ def test_bad_frame_case_and_path_options_are_one_line_errors(tmp_path, capsys):
     )
     assert "p.csv" in err
     im = ["import-map", yml, "--out", tmp_path / "t.yaml"]
-    assert "--inflation: expected a finite number >= 0" in usage_error(
+    assert "--inflation: expected a number of metres in [0, 5], got '-1'" in usage_error(
         [*im, "--inflation", "-1"], capsys
     )
-    assert "tuning.inflation" in usage_error([*im, "--inflation", "1e3"], capsys)
+    assert "--inflation: expected a number of metres in [0, 5], got '1e3'" in usage_error(
+        [*im, "--inflation", "1e3"], capsys
+    )
     assert "outside the 4 x 3 m world" in usage_error([*im, "--case", MAP_CASE], capsys)
     rotated = write_ros_map(tmp_path, origin=(0.0, 0.0, 0.5))
     err = usage_error(["import-map", rotated, "--out", tmp_path / "r.yaml", "--case",

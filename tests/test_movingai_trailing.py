@@ -148,3 +148,23 @@ def test_import_map_in_process_is_unchanged_by_the_warning(tmp_path, capsys):
     assert len(err.splitlines()) == 1, err
     with pytest.warns(MapTextWarning):
         assert import_map(mp).scenario.world_size == (5.0, 4.0)
+
+
+def test_warnings_made_errors_are_one_line_naming_the_file_and_exit_2(tmp_path):
+    """``python -W error`` / ``PYTHONWARNINGS=error`` (as CI jobs set): the warning is
+    raised; the command says so in one line naming the file and line, exit 2, no
+    scenario written -- not a traceback."""
+    mp, _ = write(tmp_path, MAZE + TRAILER)
+    out = tmp_path / "m.yaml"
+    argv = ["import-map", str(mp), "--out", str(out)]
+    proc = subprocess.run(
+        [sys.executable, "-W", "error", "-m", "apf_mujoco.cli", *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith(f"error: {mp}:10: MapTextWarning: ignored 2 line(s)"), proc.stderr
+    assert not out.exists()

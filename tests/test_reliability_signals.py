@@ -312,3 +312,32 @@ def test_a_short_seeded_signal_fuzz_finds_nothing(capsys, monkeypatch):
     status = fuzz.main(["--cases", "4", "--seed", "5", "--commands", "generate,import-map"])
     out = capsys.readouterr().out
     assert status == 0 and "0 finding(s)" in out, out
+
+
+# ------------------------------------------------- the families benchmark command
+#: SIGTERM while the families benchmark runs (``python -m
+#: apf_mujoco.bench.family_benchmark``, which no ``apf-mujoco`` main wraps): the
+#: run stops, one line names the signal, exit 143, the folder is left as it was.
+FAMILIES_SIGTERM = """
+import os, signal, sys
+import apf_mujoco.bench.family_benchmark.command as command
+
+real = command.run_family_benchmark
+
+def run_family_benchmark(cfg, progress=True):
+    os.kill(os.getpid(), signal.SIGTERM)
+    return real(cfg, progress=progress)
+
+command.run_family_benchmark = run_family_benchmark
+sys.exit(command.main(["--out", "bench", "--families", "paper_like", "--sizes", "20",
+                       "--seeds", "0", "--cases", "1", "--no-ompl", "--quiet"]))
+"""
+
+
+def test_the_families_benchmark_ends_as_the_signal_and_writes_nothing(tmp_path):
+    (tmp_path / "bench").mkdir()
+    (tmp_path / "bench" / "families.md").write_text("old")
+    done = _child(FAMILIES_SIGTERM, cwd=tmp_path)
+    _one_line(done, signal.SIGTERM)
+    assert sorted(p.name for p in (tmp_path / "bench").iterdir()) == ["families.md"]
+    assert (tmp_path / "bench" / "families.md").read_text() == "old"

@@ -191,6 +191,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         remove_temps()
         print(f"error: {_os_error(e)}; no output written", file=sys.stderr)
         return 1
+    except Warning as e:  # a warning made an error (python -W error, PYTHONWARNINGS=error)
+        remove_temps()
+        print(f"error: {_warning_as_error(e)}; no output written", file=sys.stderr)
+        return 2
 
 
 def _one_line_warning(
@@ -205,6 +209,16 @@ def _one_line_warning(
     (Python's own format quotes the source line below it)."""
     text = " ".join(str(message).split())
     print(f"warning: {filename}:{lineno}: {category.__name__}: {text}", file=sys.stderr)
+
+
+def _warning_as_error(e: Warning) -> str:
+    """One line for a warning raised as an error (``-W error``): where, if it says
+    (``filename``, ``lineno``, as :class:`~apf_mujoco.maps.movingai.MapTextWarning`
+    does), its category and message."""
+    filename, lineno = getattr(e, "filename", None), getattr(e, "lineno", None)
+    where = f"{filename}:{lineno}: " if filename else ""
+    text = " ".join(str(e).split())
+    return f"{where}{type(e).__name__}: {text} (a warning, made an error by -W or PYTHONWARNINGS)"
 
 
 def _os_error(e: OSError) -> str:

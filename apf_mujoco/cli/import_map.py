@@ -42,13 +42,18 @@ _case_pair = parse_case_pair
 
 
 def _inflation(text: str) -> float:
-    """An argparse ``type``: a finite number >= 0 (``--inflation``, metres)."""
+    """An argparse ``type``: a number in ``[0, MAX_INFLATION]`` (``--inflation``, metres;
+    the bound of ``tuning.inflation``)."""
+    from apf_mujoco.planning.scenario.limits import MAX_INFLATION
+
     try:
         v = float(text)
     except ValueError:
         v = math.nan
-    if not (math.isfinite(v) and v >= 0.0):
-        raise argparse.ArgumentTypeError(f"expected a finite number >= 0 (m), got {text!r}")
+    if not (math.isfinite(v) and 0.0 <= v <= MAX_INFLATION):
+        raise argparse.ArgumentTypeError(
+            f"expected a number of metres in [0, {MAX_INFLATION:g}], got {text!r}"
+        )
     return v
 
 

@@ -131,7 +131,12 @@ def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    from apf_mujoco.sim import mujoco_gl_problem
+
     _check_options(args)
+    problem = mujoco_gl_problem()  # MuJoCo refuses an unknown MUJOCO_GL on import
+    if problem:
+        raise UsageError(problem)
     scenario = _switch_off(load_scenario(args.scenario), args.without, args.rules)
     scenario, cases = select_cases(scenario, args.case, args.frame, args.knowledge)
     _check_planner(scenario, cases, args.planner)

@@ -39,8 +39,11 @@ class MapTextWarning(UserWarning):
 
 def _warn_ignored(path: str | os.PathLike[str], line: int, problem: str) -> None:
     """Warn that the text of ``path`` from ``line`` on was ignored (located at that line,
-    as a compiler names a place in a file)."""
-    warnings.warn_explicit(problem, MapTextWarning, os.fspath(path), line)
+    as a compiler names a place in a file). The warning carries ``filename`` and
+    ``lineno`` too, for a program that turns warnings into errors (``-W error``)."""
+    warning = MapTextWarning(problem)
+    warning.filename, warning.lineno = os.fspath(path), line
+    warnings.warn_explicit(warning, MapTextWarning, warning.filename, line)
 
 
 @dataclass(frozen=True)

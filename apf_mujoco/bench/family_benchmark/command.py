@@ -22,7 +22,14 @@ from apf_mujoco.bench.families.command import world_side
 from apf_mujoco.bench.family_benchmark.config import OPTIMUM_METHODS, FamilyBenchConfig
 from apf_mujoco.bench.family_benchmark.runner import run_family_benchmark
 from apf_mujoco.bench.family_benchmark.summary import family_markdown
-from apf_mujoco.output import OutputError, atomic_path, write_json
+from apf_mujoco.output import (
+    Interrupted,
+    OutputError,
+    atomic_path,
+    remove_temps,
+    signals_raise,
+    write_json,
+)
 
 __all__ = ["build_parser", "main"]
 
@@ -109,20 +116,22 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
         print(f"error: {ap.prog}: {err}", file=sys.stderr)
         return 2
     try:
-        data = run_family_benchmark(cfg, progress=not args.quiet)
-    except KeyboardInterrupt:
-        print(f"error: {ap.prog}: interrupted; no output written", file=sys.stderr)
-        return 130
-    text = family_markdown(data)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        write_json(out / "families.json", data)
-        with atomic_path(out / "families.md", "Markdown") as tmp:
-            tmp.write_text(
-                f"# Planners on world families\n\n{data['meta']['machine']}; "
-                f"{data['meta']['wall_time_s']:.0f} s\n\n{text}",
-                encoding="utf-8",
-            )
+        with signals_raise():
+            data = run_family_benchmark(cfg, progress=not args.quiet)
+            text = family_markdown(data)
+            out.mkdir(parents=True, exist_ok=True)
+            write_json(out / "families.json", data)
+            with atomic_path(out / "families.md", "Markdown") as tmp:
+                tmp.write_text(
+                    f"# Planners on world families\n\n{data['meta']['machine']}; "
+                    f"{data['meta']['wall_time_s']:.0f} s\n\n{text}",
+                    encoding="utf-8",
+                )
+    except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM/SIGHUP (Interrupted)
+        remove_temps()
+        how = f" by {err.name}" if isinstance(err, Interrupted) else ""
+        print(f"error: interrupted{how}; no output written", file=sys.stderr)
+        return err.status if isinstance(err, Interrupted) else 130
     except (OSError, OutputError) as err:
         print(f"error: {ap.prog}: {err}", file=sys.stderr)
         return 2

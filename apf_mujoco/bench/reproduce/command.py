@@ -103,6 +103,12 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     except MissingExtraError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    from apf_mujoco.sim import mujoco_gl_problem
+
+    problem = mujoco_gl_problem()  # the moving cases are driven: MuJoCo's import refuses it
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     try:
         with signals_raise():
             data = reproduce(

@@ -232,6 +232,12 @@ class SweepConfig:
         each("--knowledge", self.knowledge, KNOWLEDGE_LEVELS)
         if self.mode not in MODES:
             raise SweepError("--mode", f"unknown {self.mode!r}; choose from {', '.join(MODES)}")
+        if self.mode == "run":  # MuJoCo refuses an unknown MUJOCO_GL on import
+            from apf_mujoco.sim import mujoco_gl_problem
+
+            problem = mujoco_gl_problem()
+            if problem:
+                raise SweepError("--mode run", problem)
         if not self.sizes or not all(
             math.isfinite(s) and MIN_SIZE <= s <= MAX_SIZE for s in self.sizes
         ):
