@@ -13,9 +13,9 @@
 #      fresh environment outside the repository, then from an empty folder
 #      `apf-mujoco run paper_like --case c1 --json r.json --video c1.mp4`.
 #
-# .venv-np2 and the wheel's environment are installed in the background while
-# step 3 runs; the test runs themselves go one after the other (some tests
-# have wall-clock limits).
+# .venv-np2 (with its compiled kernels warmed up) and the wheel's environment
+# are installed, and the wheel's runs (step 5) made, in the background while
+# step 3 runs; the pytest runs themselves go one after the other.
 #
 # Arguments go to both pytest runs. APF_TEST_QUICK=1 stops after step 3;
 # APF_NP2_PYTHON=/path/to/python3.12 picks the interpreter of step 4.
@@ -94,7 +94,8 @@ find_np2_python() {
 bg_time() { printf '%-28s %4ds   (background)\n' "$1" $((SECONDS - $2)) >>"$tmp/bg.times"; }
 
 # prepare: what steps 4 and 5 install, run in the background beside step 3
-# (installing is mostly waiting for the disk and the network).
+# (installing is mostly waiting for the disk and the network; the warm-up and
+# the wheel's runs use the core that step 3 leaves free).
 prepare() {
   local np2_py t0=$SECONDS extra=() whl
   if np2_py=$(find_np2_python); then
@@ -106,6 +107,9 @@ prepare() {
   fi
   env APF_VENV=.venv-np2 PYTHON="$np2_py" ${extra[@]+"${extra[@]}"} bash scripts/setup.sh
   bg_time "setup (.venv-np2)" "$t0"
+  t0=$SECONDS
+  warm_kernels .venv-np2/bin/apf-mujoco
+  bg_time "kernel warm-up (.venv-np2)" "$t0"
 
   # The wheel, from a copy of the sources: building in the tree would leave
   # build/, whose stale files would end up in later wheels.
@@ -119,6 +123,25 @@ prepare() {
   "${PYTHON:-python3}" -m venv "$tmp/venv"
   "$tmp/venv/bin/python" -m pip install -q --disable-pip-version-check "${whl}[video]"
   bg_time "wheel build + install" "$t0"
+  t0=$SECONDS
+  wheel_runs
+  bg_time "wheel runs (json + video)" "$t0"
+}
+
+# warm_kernels APF_MUJOCO: plan and drive a few packaged cases once, so that the
+# compiled kernels (numba's cache, one per Python version) are there when that
+# environment's pytest run starts: done beside step 3, on the other core. Only a
+# warm-up: what fails here is left to the tests to find.
+warm_kernels() {
+  local cli=$1 d
+  d=$(mktemp -d "$tmp/warm.XXXXXX")
+  (
+    cd "$d"
+    "$cli" plan paper_like || true
+    "$cli" plan traps || true
+    "$cli" run sensed_rules --case rule-a || true
+    "$cli" run dynamic --case partial || true
+  ) >/dev/null 2>&1 || true
 }
 
 # numpy2_tests ARGS...: step 4.
@@ -227,7 +250,7 @@ echo "test: ---- end of background ----"
 while IFS= read -r t; do timings+=("$t"); done <"$tmp/bg.times" || true
 stage_done "waiting for the background"
 if [ "$bg_rc" -ne 0 ]; then
-  echo "test: installing .venv-np2 or the wheel failed (exit $bg_rc)" >&2
+  echo "test: the background stage (.venv-np2, the wheel and its runs) failed (exit $bg_rc)" >&2
   exit "$bg_rc"
 fi
 
@@ -236,7 +259,6 @@ numpy2_tests "$@"
 stage_done "pytest (.venv-np2)"
 
 # ----------------------------------------------------------------- 5
-wheel_runs
-stage_done "wheel runs (json + video)"
+# (the wheel's runs ran in the background, beside step 3: their lines are above)
 report_timings
 echo "test: all stages passed"
