@@ -108,7 +108,7 @@ prepare() {
   env APF_VENV=.venv-np2 PYTHON="$np2_py" ${extra[@]+"${extra[@]}"} bash scripts/setup.sh
   bg_time "setup (.venv-np2)" "$t0"
   t0=$SECONDS
-  warm_kernels .venv-np2/bin/apf-mujoco
+  warm_kernels "$root/.venv-np2/bin/apf-mujoco"
   bg_time "kernel warm-up (.venv-np2)" "$t0"
 
   # The wheel, from a copy of the sources: building in the tree would leave
