@@ -57,6 +57,8 @@ from typing import Any
 
 import numpy as np
 
+from apf_mujoco.bench._cli import int_at_least
+
 #: Within this distance (m) of the goal the observation's goal direction shrinks to 0
 #: with the distance (the last decimetres, a few thousandths of the world size, stay
 #: visible to the policy).
@@ -72,34 +74,6 @@ def _number(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, got {text}")
-    return value
-
-
-def _integer(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-
-
-def _positive_int(text: str) -> int:
-    value = _integer(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
-    return value
-
-
-def _count(text: str) -> int:
-    value = _integer(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text}")
-    return value
-
-
-def _rollout_steps(text: str) -> int:
-    value = _integer(text)
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 2, got {text}")
     return value
 
 
@@ -146,17 +120,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--scenario", default="paper_like", help="packaged scenario or file")
     p.add_argument("--case", default="c3", help="the case to train on")
     p.add_argument(
-        "--timesteps", type=_positive_int, default=100_000, help="PPO time steps (after warm-up)"
+        "--timesteps", type=int_at_least(1), default=100_000, help="PPO time steps (after warm-up)"
     )
     p.add_argument("--seed", type=int, default=0, help="seed of PPO and of the episodes")
     p.add_argument(
         "--bc-steps",
-        type=_count,
+        type=int_at_least(0),
         default=10_000,
         help="minibatch steps of behaviour cloning from ApfPolicy before PPO (0: none)",
     )
     p.add_argument(
-        "--bc-episodes", type=_positive_int, default=100, help="expert episodes to clone"
+        "--bc-episodes", type=int_at_least(1), default=100, help="expert episodes to clone"
     )
     p.add_argument(
         "--bc-noise",
@@ -172,18 +146,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     )
     p.add_argument(
         "--critic-warmup",
-        type=_count,
+        type=int_at_least(0),
         default=10_000,
         help="time steps of PPO with the actor frozen, before --timesteps (0: none)",
     )
     p.add_argument("--learning-rate", type=_learning_rate, default=3e-5, help="PPO's Adam rate")
     p.add_argument("--clip-range", type=_clip_range, default=0.1, help="PPO's clip range")
-    p.add_argument("--n-steps", type=_rollout_steps, default=2048, help="steps per PPO rollout")
-    p.add_argument("--n-epochs", type=_positive_int, default=10, help="PPO epochs per rollout")
-    p.add_argument("--eval-episodes", type=_positive_int, default=20, help="episodes compared")
+    p.add_argument("--n-steps", type=int_at_least(2), default=2048, help="steps per PPO rollout")
+    p.add_argument("--n-epochs", type=int_at_least(1), default=10, help="PPO epochs per rollout")
+    p.add_argument("--eval-episodes", type=int_at_least(1), default=20, help="episodes compared")
     p.add_argument("--jitter", type=_metres, default=0.5, help="start/goal jitter (m)")
     p.add_argument("--reward", default="shaped", choices=("sparse", "dense", "shaped"))
-    p.add_argument("--threads", type=_positive_int, default=1, help="PyTorch threads")
+    p.add_argument("--threads", type=int_at_least(1), default=1, help="PyTorch threads")
     p.add_argument("--out", type=Path, default=Path("results/ppo"), help="output folder")
     return p.parse_args(argv)
 
