@@ -76,8 +76,10 @@ def _rooms_world():
 
 def test_the_corridor_finds_the_same_way_for_a_fraction_of_the_work():
     """On a 50 m office floor (250 000 cells) the way from each case's start to
-    its goal is the same length, within 1 %, with the corridor as over the
-    whole grid; the corridor's search settles under half the cells."""
+    its goal is the same length, within 2 % (the tube's coarse way may pick
+    another door than the fine optimum: 1.2 % longer here once), with the
+    corridor as over the whole grid; the corridor's search settles under half
+    the cells."""
     scn, world = _rooms_world()
     on = Tuning()
     off = Tuning(without=frozenset({"geodesic_corridor"}))
@@ -92,7 +94,7 @@ def test_the_corridor_finds_the_same_way_for_a_fraction_of_the_work():
             ways.append(polyline_length(way))
             (field,) = [f for f in fresh.memo("geodesic").values() if f is not None]
             work.append(field.settled)
-        assert ways[0] == pytest.approx(ways[1], rel=0.01), case.name
+        assert ways[0] == pytest.approx(ways[1], rel=0.02), case.name
         assert work[0] < 0.5 * work[1], (case.name, work)
 
 
@@ -165,3 +167,84 @@ def test_prepare_builds_the_map_once():
     fresh = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
     res = plan(fresh, case.start, case.goal, scn.params, "improved-apf-rs", scn.tuning)
     assert res.prepare_ms > 0.0 and len(fresh.memo("coarse_graph")) == 1
+
+
+def _way_and_work(scn, case, tuning):
+    world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+    way = geodesic.geodesic_way(world, case.start, case.goal, Params(), tuning)
+    (field,) = [f for f in world.memo("geodesic").values() if f is not None]
+    assert way is not None, case.name
+    assert world.path_clearances(way).min() >= 0.0, case.name
+    return polyline_length(way), field.work, field.corridor
+
+
+@pytest.mark.parametrize(("family", "size", "seed"), [("rooms", 50.0, 3), ("paper_like", 60.0, 1)])
+def test_the_tube_finds_the_same_way_for_less_work(family, size, seed):
+    """The corridor as a tube round the taut coarse way (``corridor_tube``)
+    finds ways of the slack corridor's length, within 2 %, settling under
+    four fifths of its cells (a half in open space, where the slack's ellipse is metres wide)."""
+    scn = family_scenario(family, size=size, seed=seed, n_cases=3)
+    tube = Tuning()
+    slack = Tuning(without=frozenset({"corridor_tube"}))
+    work = {"tube": 0, "slack": 0}
+    for case in scn.cases:
+        a, wa, ca = _way_and_work(scn, case, tube)
+        b, wb, cb = _way_and_work(scn, case, slack)
+        assert ca.tube and not cb.tube, case.name  # the tube held, no fall-back
+        assert a == pytest.approx(b, rel=0.02), case.name
+        work["tube"] += wa
+        work["slack"] += wb
+    assert work["tube"] < 0.8 * work["slack"], work
+
+
+def test_a_cut_tube_falls_back_to_the_slack(monkeypatch):
+    """A tube the fine moves cannot pass (here: one of no blocks at all) is
+    found out by the search running dry with the way unsettled, and the search
+    goes on in the slack's corridor: the same way as without the tube."""
+    scn, _ = _rooms_world()
+    case = scn.cases[0]
+    slack, _, _ = _way_and_work(scn, case, Tuning(without=frozenset({"corridor_tube"})))
+
+    def no_blocks(*args):
+        nbx, nby = args[13], args[14]
+        return np.zeros(nbx * nby, dtype=np.bool_)
+
+    monkeypatch.setattr(corridor, "_tube_blocks", no_blocks)
+    length, _, cut = _way_and_work(scn, case, Tuning())
+    assert not cut.tube  # it fell back
+    assert length == pytest.approx(slack, rel=1e-9)
+    # without the fall-back the cut tube leaves no way
+    from apf_mujoco.planning.geodesic_field import GeodesicField
+
+    monkeypatch.setattr(GeodesicField, "_leave_a_cut_tube", lambda self, *a: None)
+    world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+    assert geodesic.geodesic_way(world, case.start, case.goal, Params(), Tuning()) is None
+
+
+@pytest.mark.parametrize("tube", [True, False])
+def test_the_search_from_the_goal_stops_short_and_gives_the_same_corridor(tube):
+    """The coarse search from the goal goes only as far as the pieces asked
+    about need (and further when later ones do): the corridor it gives, tube
+    or slack, is the one the whole search gives, question after question."""
+    scn, world = _rooms_world()
+    tuning = Tuning() if tube else Tuning(without=frozenset({"corridor_tube"}))
+    field = geodesic.geodesic_field(world, scn.cases[0].goal, Params(), tuning)
+    c = field.corridor
+    assert c.tube == tube
+    args = (c.graph, c._goal_pieces, c._goal_d, c._free)
+    short, whole = corridor.Corridor(*args), corridor.Corridor(*args)
+    full = whole.from_goal  # searched whole before any question
+    rng = np.random.default_rng(1)
+    reachable = np.flatnonzero(np.isfinite(full))
+    near = reachable[np.argsort(full[reachable])][: len(reachable) // 6]
+    went = []
+    for pool in (near, near, reachable, reachable):  # near the goal first, then anywhere
+        asked = rng.choice(pool, size=3, replace=False)
+        short.widen(asked)
+        whole.widen(asked)
+        went.append(short._searched_to)
+        np.testing.assert_array_equal(short.allowed, whole.allowed)
+        exact = np.isfinite(short._from_goal) & (short._from_goal <= short._searched_to)
+        np.testing.assert_array_equal(short._from_goal[exact], full[exact])
+    assert np.isfinite(went[0]) and went[0] < 0.5 * full[reachable].max()  # it stopped short
+    assert short.reachable(asked) and whole.reachable(asked)

@@ -238,3 +238,37 @@ def test_finer_grid_is_what_finds_a_passage_narrower_than_the_cells():
     off_scn = _slot_world({"without": ["finer_grid"]})
     off = plan_case(off_scn, case, "improved-apf-rs")
     assert not off.success and off.reason == "wall_lap"
+
+
+def test_the_finer_grids_arrays_are_kept_from_plan_to_plan(monkeypatch):
+    """Plans through the slot use three grids (0.1 m, then the finer ones of
+    :func:`~apf_mujoco.planning.geodesic.finer_way`); the per-cell search arrays
+    of every one of them are pooled once and reused by the next goals, not
+    dropped and filled afresh plan after plan (which cost a dense grid's plans
+    some 90 % of their time)."""
+    from apf_mujoco.planning import search_arrays
+    from apf_mujoco.planning.planners import plan
+
+    made: list[int] = []
+    init = search_arrays._ScratchPool.__init__
+
+    def counted(self, n, size=None):
+        made.append(n)
+        init(self, n, size)
+
+    monkeypatch.setattr(search_arrays._ScratchPool, "__init__", counted)
+    monkeypatch.setattr(search_arrays, "_POOLS", {})
+    # the slot 0.44 m wide, centred between the 0.05 m grid's cell centres:
+    # 0.04 m of C-space that only the 0.025 m grid resolves
+    scn = _slot_world()
+    scn = dataclasses.replace(
+        scn, obstacles=(Box((2.515, 10.0), (5.03, 0.2)), Box((12.735, 10.0), (14.53, 0.2)))
+    )
+    world = WorldView.from_shapes(scn.world_size, scn.robot.radius, scn.obstacles)
+    for gx in (15.0, 12.0, 17.0, 9.0):
+        res = plan(world, (3.0, 5.0), (gx, 15.0), scn.params, "improved-apf-rs", scn.tuning)
+        assert res.success, res.reason
+        ok, why, clear = judge_path(scn, (3.0, 5.0), (gx, 15.0), res.path)
+        assert ok and clear <= 0.02 + 1e-9, why  # through the slot
+    assert len(set(made)) >= 3, made  # the 0.1 m grid and at least two finer ones
+    assert len(made) == len(set(made)), made  # each pool made once

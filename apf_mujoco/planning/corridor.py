@@ -33,10 +33,28 @@ a detour outside it would find shorter, which the slack makes rare: over the
 maze, rooms, grid and paper-like families at 100 m (24 cases) the plans were
 0.9994 x as long on average as without the corridor (at most 1.0005 x), for a
 sixth of the cells (``geodesic_corridor`` switches it off).
+
+**The tube** (mechanism ``corridor_tube``, on by default): in open space that
+slack is an ellipse some ``sqrt(slack)`` times the way wide -- 15 m for a 60 m
+way. The tube instead follows each asked piece's coarse way down the
+distances from the goal, pulls it taut over the pieces' centres where the
+straight line between them crosses only free cells, and keeps the blocks
+within :data:`TUBE_BLOCKS` of it. It may miss a door the slack holds (a raw
+way 1.2 % longer once in the tests); where the fine search runs dry in it with
+the way unsettled (a taut line over cells the fine moves do not join), the
+search starts over in the slack's corridor. Over 36 cases of seven families
+at 60 and 200 m (seed 5, not tuned on) the plans were 0.9996 x as long as
+with the slack on average (0.96-1.014 x), median plan 16.0 -> 11.8 ms.
+
+**Stopping short.** The coarse search from the goal goes only as far as the
+asked pieces need (twice the farthest one's straight-line distance, then
+twice as far again when a later question needs it), not to the far side of
+the map: a plan to a goal 15 m away on a 200 m office floor, 11 -> 4 ms.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -49,6 +67,7 @@ __all__ = [
     "BLOCK",
     "CORRIDOR_MARGIN_BLOCKS",
     "CORRIDOR_SLACK",
+    "TUBE_BLOCKS",
     "CoarseGraph",
     "Corridor",
     "coarse_graph",
@@ -62,6 +81,9 @@ CORRIDOR_SLACK = 0.02
 CORRIDOR_MARGIN_BLOCKS = 1.0
 #: Rings of neighbouring pieces added round it (the centres' metric is approximate).
 CORRIDOR_RINGS = 1
+#: The tube (mechanism ``corridor_tube``): the blocks within this many blocks
+#: (Chebyshev) of the pulled-taut coarse way.
+TUBE_BLOCKS = 2
 
 
 @njit(cache=True)
@@ -233,6 +255,93 @@ def _dijkstra(indptr, indices, weights, sources, source_d, other, limit):
     return dist
 
 
+@njit(cache=True)
+def _line_free(clr, Wp, pad, h, margin, ax, ay, bx, by):
+    """Whether every cell the segment ``(ax, ay)``-``(bx, by)`` (m) passes through,
+    sampled every half cell, is free (``clr >= margin``, padded and flat)."""
+    n = int(math.hypot(bx - ax, by - ay) / (0.5 * h)) + 1
+    for k in range(n + 1):
+        t = k / n
+        i = int((ax + (bx - ax) * t) // h)
+        j = int((ay + (by - ay) * t) // h)
+        if not clr[(j + pad) * Wp + i + pad] >= margin:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _mark_segment(mark, nbx, nby, ax, ay, bx, by, side, r):
+    """Mark every block within ``r`` blocks (Chebyshev) of the segment
+    ``(ax, ay)``-``(bx, by)`` (m; blocks of ``side`` m, ``nbx`` x ``nby``)."""
+    n = int(math.hypot(bx - ax, by - ay) / (0.5 * side)) + 1
+    for k in range(n + 1):
+        t = k / n
+        bi = int((ax + (bx - ax) * t) / side)
+        bj = int((ay + (by - ay) * t) / side)
+        for jj in range(max(0, bj - r), min(nby, bj + r + 1)):
+            for ii in range(max(0, bi - r), min(nbx, bi + r + 1)):
+                mark[jj * nbx + ii] = True
+
+
+@njit(cache=True)
+def _tube_blocks(
+    indptr, indices, weights, dg, reach, stop_at, cx, cy, clr, Wp, pad, h, margin,
+    nbx, nby, side, r,
+):  # fmt: skip
+    """The blocks of the tube: from each piece of ``reach``, the coarse way down
+    the distances ``dg`` (each piece on to its neighbour with the least
+    ``dg + weight``) until a piece of ``stop_at`` (the goal's, then those of the
+    ways traced before); each way pulled taut over its pieces' centres where the
+    straight line between two of them crosses only free cells
+    (:func:`_line_free`), and every block within ``r`` blocks of the taut way
+    marked (:func:`_mark_segment`)."""
+    seen = stop_at.copy()
+    mark = np.zeros(nbx * nby, dtype=np.bool_)
+    chain = np.empty(64, dtype=np.int64)
+    for s in range(reach.shape[0]):
+        v = reach[s]
+        if seen[v] or not math.isfinite(dg[v]):
+            continue
+        m = 0
+        while True:
+            if m == chain.shape[0]:
+                c2 = np.empty(2 * m, dtype=np.int64)
+                c2[:m] = chain[:m]
+                chain = c2
+            chain[m] = v
+            m += 1
+            if seen[v]:
+                break
+            seen[v] = True
+            best = -1
+            best_d = np.inf
+            for e in range(indptr[v], indptr[v + 1]):
+                u = indices[e]
+                if dg[u] < dg[v] and dg[u] + weights[e] < best_d:
+                    best = u
+                    best_d = dg[u] + weights[e]
+            if best < 0:  # a goal piece
+                break
+            v = best
+        a = 0
+        k = 1
+        while k < m:
+            if k + 1 < m and _line_free(
+                clr, Wp, pad, h, margin, cx[chain[a]], cy[chain[a]],
+                cx[chain[k + 1]], cy[chain[k + 1]],
+            ):  # fmt: skip
+                k += 1
+                continue
+            pa, pk = chain[a], chain[k]
+            _mark_segment(mark, nbx, nby, cx[pa], cy[pa], cx[pk], cy[pk], side, r)
+            a = k
+            k += 1
+        if m == 1:
+            p0 = chain[0]
+            _mark_segment(mark, nbx, nby, cx[p0], cy[p0], cx[p0], cy[p0], side, r)
+    return mark
+
+
 @dataclass(frozen=True, eq=False)
 class CoarseGraph:
     """The pieces of the grid's blocks and how they join (see the module docstring)."""
@@ -251,6 +360,18 @@ class CoarseGraph:
     #: Cells on a side of a block, and the cell size (m).
     block: int
     h: float
+    #: Blocks across and up the grid.
+    blocks_shape: tuple[int, int] = (0, 0)
+
+    @functools.cached_property
+    def piece_blocks(self) -> np.ndarray:
+        """The block of every piece (``j * nbx + i``: a piece lies in one block,
+        and so does its centre)."""
+        nbx, nby = self.blocks_shape
+        side = self.block * self.h
+        i = np.clip((self.centres[:, 0] / side).astype(np.int64), 0, nbx - 1)
+        j = np.clip((self.centres[:, 1] / side).astype(np.int64), 0, nby - 1)
+        return j * nbx + i
 
     @property
     def n_pieces(self) -> int:
@@ -300,47 +421,143 @@ def coarse_graph(
         src[order].astype(np.int64),
         int(block),
         float(h),
+        (-(-(clr.shape[1] - 2 * pad) // block), -(-(clr.shape[0] - 2 * pad) // block)),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class FreeCells:
+    """The fine grid the tube is pulled taut on: clearances (padded, flat),
+    the padded row length, the padding and the free margin."""
+
+    clr: np.ndarray
+    width: int
+    pad: int
+    margin: float
 
 
 class Corridor:
     """The pieces the fine search may use on its way from the goal to the
-    cells asked about (see the module docstring); grown as more are asked."""
+    cells asked about (see the module docstring); grown as more are asked.
 
-    def __init__(self, graph: CoarseGraph, goal_pieces: np.ndarray, goal_d: np.ndarray) -> None:
+    With ``free`` (mechanism ``corridor_tube``) it is a *tube*: the blocks
+    within :data:`TUBE_BLOCKS` of each asked piece's coarse way to the goal,
+    pulled taut on the free cells -- a band of a few metres along the way
+    however far the goal, where the slack's ellipse is ``sqrt(slack)`` times
+    the way wide in open space. :meth:`fall_back` makes it the slack's
+    corridor, for a search that finds the tube cut (a taut line drawn through
+    cells the fine moves do not join)."""
+
+    def __init__(
+        self,
+        graph: CoarseGraph,
+        goal_pieces: np.ndarray,
+        goal_d: np.ndarray,
+        free: FreeCells | None = None,
+    ) -> None:
         self.graph = graph
         self._goal_pieces = np.asarray(goal_pieces, dtype=np.int64)
         self._goal_d = np.asarray(goal_d, dtype=np.float64)
         self._from_goal: np.ndarray | None = None
+        #: :attr:`_from_goal` is exact up to this distance (and above it no piece
+        #: is nearer than it; ``inf``: the whole graph was searched).
+        self._searched_to = -math.inf
         #: Which pieces the search may enter (none until something is asked).
         self.allowed = np.zeros(graph.n_pieces, dtype=np.bool_)
         self._asked = np.zeros(0, dtype=np.int64)
+        self._free = free
+        #: Whether the corridor is a tube (until :meth:`fall_back`).
+        self.tube = free is not None
 
     @property
     def from_goal(self) -> np.ndarray:
-        """Coarse distance of every piece from the goal (searched once)."""
-        if self._from_goal is None:
-            self._from_goal = self.graph.distances_from(self._goal_pieces, self._goal_d)
-        return self._from_goal
+        """Coarse distance of every piece from the goal (the whole graph)."""
+        return self._distances_for(np.zeros(0, dtype=np.int64), whole=True)
+
+    def _distances_for(self, pieces: np.ndarray, whole: bool = False) -> np.ndarray:
+        """Coarse distances from the goal, exact for ``pieces`` and for every
+        piece within the slack's limit of the farthest of them (what
+        :meth:`widen` reads; the distances beyond it are at least as far as the
+        search went, ``inf`` or not). The search from the goal stops there, not
+        at the far side of the map, and goes further (twice as far, from the
+        start) when a later question needs it."""
+        g = self.graph
+        margin = CORRIDOR_MARGIN_BLOCKS * g.block * g.h
+        while True:
+            dg = self._from_goal
+            if dg is not None:
+                d = dg[pieces]
+                exact = d <= self._searched_to
+                if self._searched_to == math.inf or (
+                    not whole
+                    and exact.all()
+                    and (1.0 + CORRIDOR_SLACK) * float(d.max(initial=0.0)) + margin
+                    <= self._searched_to
+                ):
+                    return dg
+            if whole:
+                limit = math.inf
+            elif math.isfinite(self._searched_to):
+                limit = 2.0 * self._searched_to
+            else:  # a first guess: twice as far as the farthest piece's centre
+                far = np.hypot(*(g.centres[pieces, None] - g.centres[self._goal_pieces]).T)
+                limit = 2.0 * float(far.min(axis=0).max(initial=0.0)) + 4.0 * margin
+            dg = _dijkstra(
+                g.indptr, g.indices, g.weights, self._goal_pieces, self._goal_d,
+                np.zeros(g.n_pieces), limit,
+            )  # fmt: skip
+            if not (dg[np.isfinite(dg)] > limit).any():
+                limit = math.inf  # nothing left beyond the limit: the search was whole
+            self._from_goal, self._searched_to = dg, limit
 
     def covers(self, pieces: np.ndarray) -> bool:
         return bool(self.allowed[pieces].all()) if len(pieces) else True
 
+    def reachable(self, pieces: np.ndarray) -> bool:
+        """Whether any of ``pieces`` is joined to the goal at all (coarse graph)."""
+        if not len(pieces):
+            return False
+        return bool(np.isfinite(self._distances_for(np.asarray(pieces, np.int64))[pieces]).any())
+
+    def fall_back(self) -> None:
+        """Make the tube the slack's corridor, for every piece asked so far."""
+        self.tube = False
+        self.widen(np.zeros(0, dtype=np.int64))
+
     def widen(self, pieces: np.ndarray) -> None:
         """Make the corridor hold the coarse ways from ``pieces`` (and from every
         piece asked about before) to the goal."""
-        g = self.graph
         self._asked = np.union1d(self._asked, np.asarray(pieces, dtype=np.int64))
-        dg = self.from_goal
-        best = float(dg[self._asked].min()) if len(self._asked) else math.inf
+        dg = self._distances_for(self._asked)
+        reach = self._asked[np.isfinite(dg[self._asked])]
+        allowed = self._tube(reach) if self.tube else self._slack(reach)
+        allowed[self._asked] = True
+        allowed[self._goal_pieces] = True
+        self.allowed = allowed
+
+    def _tube(self, reach: np.ndarray) -> np.ndarray:
+        g, f, dg = self.graph, self._free, self._from_goal
+        assert f is not None and dg is not None
+        stop_at = np.zeros(g.n_pieces, dtype=np.bool_)
+        stop_at[self._goal_pieces] = True
+        nbx, nby = g.blocks_shape
+        cx, cy = g.centres[:, 0], g.centres[:, 1]
+        marked = _tube_blocks(
+            g.indptr, g.indices, g.weights, dg, reach[np.argsort(dg[reach], kind="stable")],
+            stop_at, cx, cy, f.clr, f.width, f.pad, g.h, f.margin, nbx, nby,
+            g.block * g.h, TUBE_BLOCKS,
+        )  # fmt: skip
+        return marked[g.piece_blocks]
+
+    def _slack(self, reach: np.ndarray) -> np.ndarray:
+        g, dg = self.graph, self._from_goal
+        assert dg is not None
         allowed = np.zeros(g.n_pieces, dtype=np.bool_)
+        best = float(dg[reach].min()) if len(reach) else math.inf
         if math.isfinite(best):
             limit = (1.0 + CORRIDOR_SLACK) * best + CORRIDOR_MARGIN_BLOCKS * g.block * g.h
-            reach = self._asked[np.isfinite(dg[self._asked])]
             dt = _dijkstra(g.indptr, g.indices, g.weights, reach, np.zeros(len(reach)), dg, limit)
             allowed = dt + dg <= limit
             for _ in range(CORRIDOR_RINGS):
                 allowed[g.indices[allowed[g.sources]]] = True
-        allowed[self._asked] = True
-        allowed[self._goal_pieces] = True
-        self.allowed = allowed
+        return allowed

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.corridor import CoarseGraph, Corridor
+from apf_mujoco.planning.corridor import CoarseGraph, Corridor, FreeCells
 from apf_mujoco.planning.focused_search import _focused_search, _rekey
 from apf_mujoco.planning.geodesic_grid import _MOVES, _PAD, _move_tables, _near_cells
 from apf_mujoco.planning.grid_search import _SLOTS, _search
@@ -67,6 +67,7 @@ class GeodesicField:
         graph: CoarseGraph | None = None,
         pool: _ScratchPool | None = None,
         focused: bool = False,
+        tube: bool = False,
     ) -> None:
         """``clearance``: of the cell centres, padded by ``_PAD`` cells of ``-inf``
         (:func:`~apf_mujoco.planning.geodesic_grid._clearance_grid`); ``seeds``:
@@ -77,7 +78,9 @@ class GeodesicField:
         ``pool``: the grid's per-cell arrays, shared by the fields of its goals;
         ``focused``: search in A*'s order towards the cells asked about
         (:func:`~apf_mujoco.planning.focused_search._focused_search`: the same
-        distances, fewer cells where the way is mostly open)."""
+        distances, fewer cells where the way is mostly open); ``tube``: the
+        corridor is a tube round the taut coarse way
+        (:class:`~apf_mujoco.planning.corridor.Corridor`)."""
         self.goal, self.h, self.margin = goal, h, margin
         self._D0, self._cost = float(D0), float(cost)
         self._clr = clearance
@@ -95,7 +98,8 @@ class GeodesicField:
             centres = graph.centres[pieces[ok]]
             # the seeds' pieces, at the way through their nearest seed cell
             d = self._seed_dist[ok] + np.hypot(*(centres - self.centres(seeds[ok])).T)
-            self.corridor = Corridor(graph, pieces[ok].astype(np.int64), d)
+            free = FreeCells(self._clr_flat, W, _PAD, float(margin)) if tube else None
+            self.corridor = Corridor(graph, pieces[ok].astype(np.int64), d, free)
         self.focused = bool(focused) and graph is None
         #: Focused searches: cells the search may still settle before it stops
         #: for now (``None``: no budget), and whether it stopped so, unfinished
@@ -356,6 +360,25 @@ class GeodesicField:
         )  # fmt: skip
         self._settled += int(settled)
         self.work += int(settled)
+        if self.corridor is not None and self.corridor.tube and self._state[2] == 0:
+            self._leave_a_cut_tube(cells, targets, bound, allowed)
+
+    def _leave_a_cut_tube(self, cells: np.ndarray, targets, bound: float, allowed: int) -> None:
+        """The search ran out of cells in the tube with targets still unsettled
+        that the coarse graph joins to the goal: the tube is cut (its taut line
+        crossed cells the fine moves do not join), so search again in the
+        slack's corridor (:meth:`~apf_mujoco.planning.corridor.Corridor.fall_back`)."""
+        assert self.corridor is not None
+        sc = self._arrays()
+        left = targets[~sc.done[targets]]
+        if len(left) <= allowed:
+            return
+        pieces = self.corridor.graph.label[left]
+        if not self.corridor.reachable(pieces[pieces >= 0]):
+            return
+        self.corridor.fall_back()
+        self._reset()
+        self.settle(cells, bound=bound, allowed=allowed)
 
     def _settle_focused(self, sc: _Scratch, targets: np.ndarray, allowed: int, bound) -> int:
         """:meth:`settle` by

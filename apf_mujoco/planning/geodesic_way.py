@@ -114,7 +114,8 @@ def geodesic_field(
     D0 = preferred_clearance(params, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
     corridor = uses_corridor(world, tuning)
-    key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost, corridor)
+    tube = corridor and tuning.enabled("corridor_tube")
+    key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost, corridor, tube)
     memo = world.memo("geodesic")
     if key in memo:
         return memo[key]
@@ -149,6 +150,7 @@ def _new_field(
     return GeodesicField(
         g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
         _pool(clr.size), focused=uses_focused_search(world, tuning),
+        tube=tuning.enabled("corridor_tube"),
     )  # fmt: skip
 
 

@@ -31,6 +31,8 @@ MECHANISMS: dict[str, str] = {
     "finer_grid": "rules ours, known map: where the grid does not connect the stop to the goal "
     "but the free space does, the way is searched on finer grids",
     "geodesic_corridor": "rules ours, known map: the geodesic search keeps to a corridor (speed)",
+    "corridor_tube": "rules ours, known map: the corridor is a tube round the coarse way pulled "
+    "taut, not every way within the slack (speed)",
     "seen_map_escape": "rules ours, sensed worlds: escape along the way on the map seen so far",
     "seen_map_update": "rules ours, sensed worlds: the way's search is updated where the map "
     "changed, not started over (speed)",

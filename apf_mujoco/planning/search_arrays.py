@@ -103,6 +103,15 @@ class _ScratchPool:
         self.sets.append(s)
         return s
 
+    def drop(self) -> None:
+        """Take every set back from its field (which starts over when asked
+        again), so that the arrays are freed with the pool."""
+        for s in self.sets:
+            if s.owner is not None:
+                s.owner._release()
+                s.owner = None
+        self.sets.clear()
+
     def used(self, s: _Scratch) -> None:
         """``s`` was used now (the last to be taken back)."""
         self.sets.remove(s)
@@ -110,9 +119,13 @@ class _ScratchPool:
 
 
 #: Pools of search arrays by grid size (the most recently used last), at most
-#: :data:`_POOLS_KEPT` of them.
+#: :data:`_POOLS_KEPT` of them: a known map's grid and the finer grids of its
+#: narrow passages (:func:`~apf_mujoco.planning.geodesic.finer_way`: 0.05 m and
+#: 0.025 m) are used plan after plan, and a pool dropped while its fields keep
+#: their arrays frees nothing -- each plan then filled fresh ones (some 90 % of
+#: a plan's time on a dense grid).
 _POOLS: dict[int, _ScratchPool] = {}
-_POOLS_KEPT = 2
+_POOLS_KEPT = 4
 
 
 def _pool(n: int) -> _ScratchPool:
@@ -122,5 +135,5 @@ def _pool(n: int) -> _ScratchPool:
     pool = _POOLS.pop(n, None) or _ScratchPool(n)
     _POOLS[n] = pool  # the most recently used last
     while len(_POOLS) > _POOLS_KEPT:
-        _POOLS.pop(next(iter(_POOLS)))
+        _POOLS.pop(next(iter(_POOLS))).drop()
     return pool
