@@ -111,14 +111,23 @@ def test_plans_with_and_without_the_corridor_agree():
 
 
 def test_small_maps_search_the_whole_grid():
-    """Below ``tuning.geodesic_corridor_cells`` the search is the plain one
-    (the paths of small maps do not change)."""
-    world = WorldView.from_shapes((20.0, 20.0), 0.2, [Box((10.0, 10.0), (6.0, 0.3))])
-    assert not geodesic.uses_corridor(world, Tuning())
-    field = geodesic.geodesic_field(world, (10.0, 5.0), Params(), Tuning())
+    """At most ``tuning.geodesic_corridor_cells`` cells (10 000: a 10 m world
+    of 0.1 m cells) the search is the plain one; the paper's 20 m world keeps
+    to a corridor, and sensed views of it are searched in Dijkstra's order
+    (A*'s only beyond ``tuning.seen_map_focus_cells``)."""
+    small = WorldView.from_shapes((10.0, 10.0), 0.2, [Box((5.0, 5.0), (4.0, 0.3))])
+    assert not geodesic.uses_corridor(small, Tuning())
+    field = geodesic.geodesic_field(small, (5.0, 2.0), Params(), Tuning())
     assert field is not None and field.corridor is None
-    small = Tuning(geodesic_corridor_cells=1000)
-    assert geodesic.uses_corridor(world, small)
+    assert geodesic.uses_corridor(small, Tuning(geodesic_corridor_cells=1000))
+    paper = WorldView.from_shapes((20.0, 20.0), 0.2, [Box((10.0, 10.0), (6.0, 0.3))])
+    assert geodesic.uses_corridor(paper, Tuning())
+    field = geodesic.geodesic_field(paper, (10.0, 5.0), Params(), Tuning())
+    assert field is not None and field.corridor is not None
+    seen = paper.with_points(np.array([[10.0, 12.0]]), np.array([0]))
+    assert not geodesic.uses_corridor(seen, Tuning())
+    assert not geodesic.uses_focused_search(seen, Tuning())
+    assert geodesic.uses_focused_search(seen, Tuning(seen_map_focus_cells=1000))
 
 
 @pytest.mark.parametrize("corridor_on", [True, False])

@@ -35,19 +35,19 @@ from apf_mujoco.planning.seen_grid import SeenGrid, reserve_grid, static_clearan
 from apf_mujoco.planning.world import WorldView
 
 
-def _big_grid(world: WorldView, tuning: Tuning) -> bool:
-    """A grid of more than ``tuning.geodesic_corridor_cells`` cells: there the
-    searches are shaped for speed (a corridor on known maps, A*'s order on
-    seen maps); smaller grids keep the plain search, and their ways."""
+def _big_grid(world: WorldView, tuning: Tuning, cells: int) -> bool:
+    """A grid of more than ``cells`` cells: there the searches are shaped for
+    speed (a corridor on known maps, A*'s order on seen maps); smaller grids
+    keep the plain search, and their ways."""
     _, nx, ny = _grid_shape(world, tuning)
-    return nx * ny > tuning.geodesic_corridor_cells
+    return nx * ny > cells
 
 
 def uses_focused_search(world: WorldView, tuning: Tuning) -> bool:
     """Whether the geodesic searches of ``world`` run in A*'s order
     (:func:`~apf_mujoco.planning.focused_search._focused_search`): on big grids
-    of views with sensed points."""
-    return len(world.points) > 0 and _big_grid(world, tuning)
+    of views with sensed points (more than ``tuning.seen_map_focus_cells``)."""
+    return len(world.points) > 0 and _big_grid(world, tuning, tuning.seen_map_focus_cells)
 
 
 def uses_corridor(world: WorldView, tuning: Tuning) -> bool:
@@ -57,7 +57,7 @@ def uses_corridor(world: WorldView, tuning: Tuning) -> bool:
     is switched off."""
     if not tuning.enabled("geodesic_corridor") or len(world.points):
         return False
-    return _big_grid(world, tuning)
+    return _big_grid(world, tuning, tuning.geodesic_corridor_cells)
 
 
 def map_graph(world: WorldView, params: Params, tuning: Tuning) -> CoarseGraph:

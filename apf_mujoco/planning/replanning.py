@@ -474,12 +474,12 @@ def warm_up_sensed() -> None:
     apf_point_sequence(world, (3.3, 3.0), (6.0, 3.0), Params(), escape=False)
     regression_search(np.array([[3.3, 3.0], [3.3, 4.0], [4.0, 5.0]]), world, 0.2)
     # the seen map's search: in A*'s order (big grids; this one is small) and plain
-    geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning(geodesic_corridor_cells=1))
+    geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning(seen_map_focus_cells=1))
     geodesic_way(world, (3.3, 3.0), (6.0, 3.0), Params(), Tuning())
     # a seen map's way made on one view, then moved on to the next (grid patched)
     moved = world.with_points(pts + 0.05, groups)
     for cells in (1, 100_000):
-        seen = SeenMapEscape(Params(), Tuning(geodesic_corridor_cells=cells))
+        seen = SeenMapEscape(Params(), Tuning(seen_map_focus_cells=cells))
         for view in (world, moved):
             seen.way = None
             seen.way_from(view, np.array([2.5, 1.0]), np.array([6.0, 3.0]))

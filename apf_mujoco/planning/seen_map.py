@@ -23,7 +23,7 @@ APF: where the way from the robot to the goal is one straight line out of
 every seen obstacle's repulsion (clearance >= ``rho0``, eq. (8)), away from the
 points where it left before (:attr:`EscapeState.avoid`).
 
-**Bounded steps.** On grids of more than ``tuning.geodesic_corridor_cells``
+**Bounded steps.** On grids of more than ``tuning.seen_map_focus_cells``
 cells (searched in A*'s order) making a way settles at most
 ``tuning.seen_map_step_cells`` cells per control step (a count of work, so
 runs stay deterministic; smaller grids are searched whole in one step).

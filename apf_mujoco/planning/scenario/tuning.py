@@ -116,7 +116,9 @@ class Tuning:
     #: Rules "ours", sensed worlds (:mod:`apf_mujoco.planning.seen_map`): the way
     #: on the map seen so far is made anew at least every this many control steps ...
     seen_map_refresh_steps: int = 40
-    #: ... on big grids (over ``geodesic_corridor_cells``) a way is searched for
+    #: ... on grids of more cells than this searched in A*'s order ...
+    seen_map_focus_cells: int = 100_000
+    #: ... and there a way is searched for
     #: at most this many cells per control step (then on at the next step: some
     #: 13 ms here, so that a step with a new way on it stays within 25 ms) ...
     seen_map_step_cells: int = 30_000
@@ -138,10 +140,10 @@ class Tuning:
     #: measured on; coarser in big worlds (at most ``geodesic_max_cells`` cells).
     geodesic_cell: float = 0.1
     geodesic_max_cells: int = 1_000_000
-    #: On a grid of more cells than this each search keeps to a corridor found on
-    #: a coarse graph of a known map (:mod:`apf_mujoco.planning.corridor`), and
-    #: runs in A*'s order on a map seen so far; smaller grids search it all.
-    geodesic_corridor_cells: int = 100_000
+    #: On a known map's grid of more cells than this each search keeps to a
+    #: corridor found on a coarse graph of the map
+    #: (:mod:`apf_mujoco.planning.corridor`); smaller grids search it all.
+    geodesic_corridor_cells: int = 10_000
     #: The geodesic's price of going closer than D0 to a wall: a move at
     #: clearance ``c < D0`` costs ``1 + clearance_cost * (D0 - c) / D0`` times its length.
     clearance_cost: float = 1.0
