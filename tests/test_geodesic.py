@@ -158,3 +158,35 @@ def test_no_way_to_a_walled_in_goal():
     ]
     world = WorldView.from_shapes((10.0, 10.0), 0.2, [*ring, Cylinder((8.0, 8.0), 0.3)])
     assert geodesic.geodesic_way(world, (1.0, 1.0), (5.0, 5.0), Params(), Tuning()) is None
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_escape_is_checked_on_its_chords_as_on_its_steps(seed):
+    """:func:`~apf_mujoco.planning.geodesic._escape_points` measures the way's
+    chords, not every step along them: the same answer as measuring the steps,
+    on random ways that graze, touch and cross boxes and cylinders, with and
+    without a walk back before them."""
+    rng = np.random.default_rng(seed)
+    shapes = [
+        Box(tuple(rng.uniform(2, 18, 2)), tuple(rng.uniform(0.2, 3, 2)), float(rng.uniform(0, 3)))
+        for _ in range(10)
+    ] + [Cylinder(tuple(rng.uniform(2, 18, 2)), float(rng.uniform(0.2, 1.0))) for _ in range(5)]
+    world = WorldView.from_shapes((20.0, 20.0), 0.2, shapes)
+    params = Params()
+    answers = set()
+    for _ in range(80):
+        way = rng.uniform(0.5, 19.5, (int(rng.integers(2, 6)), 2))
+        back = rng.uniform(0.5, 19.5, (int(rng.integers(0, 3)), 2))
+        if len(back):
+            back = np.vstack([back, way[:1]])  # the walk back ends where the way begins
+        q = rng.uniform(0.5, 19.5, 2)
+        got = geodesic._escape_points(world, q, back, way, params)
+        steps = geodesic._walk(way, params.step)
+        if len(back):
+            steps = np.vstack([q[None], back[:-1], steps])
+        clear = bool(world.path_clearances(steps).min() > 0.0)
+        assert (got is not None) == clear
+        if got is not None:
+            np.testing.assert_array_equal(got, steps)
+        answers.add(clear)
+    assert answers == {True, False}

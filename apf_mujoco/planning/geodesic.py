@@ -131,13 +131,18 @@ def _escape_points(
     params: Params,
 ) -> np.ndarray | None:
     """The escape's points: ``q``, the walk back, then ``way`` in steps; ``None``
-    without a way, or where a point is not clear of the true obstacles."""
+    without a way, or where a point is not clear of the true obstacles. The
+    steps along ``way`` lie on its chords, so the chords are what is measured
+    (the same segments, a few dozen instead of one per step)."""
     if way is None:
         return None
     pts = _walk(way, params.step)
+    corners = way
     if len(back):
-        pts = np.vstack([np.asarray(q, dtype=np.float64)[None], back[:-1], pts])
-    if len(pts) < 2 or world.path_clearances(pts).min() <= 0.0:
+        head = np.vstack([np.asarray(q, dtype=np.float64)[None], back[:-1]])
+        pts = np.vstack([head, pts])
+        corners = np.vstack([head, way])
+    if len(pts) < 2 or world.path_clearances(corners).min() <= 0.0:
         return None
     return pts
 
