@@ -39,12 +39,14 @@ slack is an ellipse some ``sqrt(slack)`` times the way wide -- 15 m for a 60 m
 way. The tube instead follows each asked piece's coarse way down the
 distances from the goal, pulls it taut over the pieces' centres where the
 straight line between them crosses only free cells, and keeps the blocks
-within :data:`TUBE_BLOCKS` of it. It may miss a door the slack holds (a raw
-way 1.2 % longer once in the tests); where the fine search runs dry in it with
-the way unsettled (a taut line over cells the fine moves do not join), the
-search starts over in the slack's corridor. Over 36 cases of seven families
-at 60 and 200 m (seed 5, not tuned on) the plans were 0.9996 x as long as
-with the slack on average (0.96-1.014 x), median plan 16.0 -> 11.8 ms.
+within :data:`TUBE_BLOCKS` of it and within :data:`TUBE_TURN_BLOCKS` of each
+of its turns. It may miss a door the slack holds (a raw way 1.2 % longer once
+in the tests); where the fine search runs dry in it with the way unsettled (a
+taut line over cells the fine moves do not join), the search starts over in
+the slack's corridor. Over 36 cases of seven families at 60 and 200 m (seed
+5, not tuned on) the plans were 0.9999 x as long as with the slack on average
+(0.96-1.014 x), median plan 17.7 -> 11.5 ms (a tube two blocks wide
+everywhere: 0.9996 x, 0.70 x the slack's time instead of 0.65 x).
 
 **Stopping short.** The coarse search from the goal goes only as far as the
 asked pieces need (twice the farthest one's straight-line distance, then
@@ -68,6 +70,7 @@ __all__ = [
     "CORRIDOR_MARGIN_BLOCKS",
     "CORRIDOR_SLACK",
     "TUBE_BLOCKS",
+    "TUBE_TURN_BLOCKS",
     "CoarseGraph",
     "Corridor",
     "coarse_graph",
@@ -82,8 +85,10 @@ CORRIDOR_MARGIN_BLOCKS = 1.0
 #: Rings of neighbouring pieces added round it (the centres' metric is approximate).
 CORRIDOR_RINGS = 1
 #: The tube (mechanism ``corridor_tube``): the blocks within this many blocks
-#: (Chebyshev) of the pulled-taut coarse way.
-TUBE_BLOCKS = 2
+#: (Chebyshev) of the pulled-taut coarse way, and within this many of each of
+#: its turns (where the fine way may cut a corner the coarse centres do not).
+TUBE_BLOCKS = 1
+TUBE_TURN_BLOCKS = 2
 
 
 @njit(cache=True)
@@ -286,7 +291,7 @@ def _mark_segment(mark, nbx, nby, ax, ay, bx, by, side, r):
 @njit(cache=True)
 def _tube_blocks(
     indptr, indices, weights, dg, reach, stop_at, cx, cy, clr, Wp, pad, h, margin,
-    nbx, nby, side, r,
+    nbx, nby, side, r, r_turn,
 ):  # fmt: skip
     """The blocks of the tube: from each piece of ``reach``, the coarse way down
     the distances ``dg`` (each piece on to its neighbour with the least
@@ -294,7 +299,7 @@ def _tube_blocks(
     ways traced before); each way pulled taut over its pieces' centres where the
     straight line between two of them crosses only free cells
     (:func:`_line_free`), and every block within ``r`` blocks of the taut way
-    marked (:func:`_mark_segment`)."""
+    and within ``r_turn`` of each of its turns marked (:func:`_mark_segment`)."""
     seen = stop_at.copy()
     mark = np.zeros(nbx * nby, dtype=np.bool_)
     chain = np.empty(64, dtype=np.int64)
@@ -334,11 +339,12 @@ def _tube_blocks(
                 continue
             pa, pk = chain[a], chain[k]
             _mark_segment(mark, nbx, nby, cx[pa], cy[pa], cx[pk], cy[pk], side, r)
+            _mark_segment(mark, nbx, nby, cx[pk], cy[pk], cx[pk], cy[pk], side, r_turn)
             a = k
             k += 1
         if m == 1:
             p0 = chain[0]
-            _mark_segment(mark, nbx, nby, cx[p0], cy[p0], cx[p0], cy[p0], side, r)
+            _mark_segment(mark, nbx, nby, cx[p0], cy[p0], cx[p0], cy[p0], side, r_turn)
     return mark
 
 
@@ -442,7 +448,8 @@ class Corridor:
 
     With ``free`` (mechanism ``corridor_tube``) it is a *tube*: the blocks
     within :data:`TUBE_BLOCKS` of each asked piece's coarse way to the goal,
-    pulled taut on the free cells -- a band of a few metres along the way
+    pulled taut on the free cells, and within :data:`TUBE_TURN_BLOCKS` of its
+    turns -- a band of a few metres along the way
     however far the goal, where the slack's ellipse is ``sqrt(slack)`` times
     the way wide in open space. :meth:`fall_back` makes it the slack's
     corridor, for a search that finds the tube cut (a taut line drawn through
@@ -545,7 +552,7 @@ class Corridor:
         marked = _tube_blocks(
             g.indptr, g.indices, g.weights, dg, reach[np.argsort(dg[reach], kind="stable")],
             stop_at, cx, cy, f.clr, f.width, f.pad, g.h, f.margin, nbx, nby,
-            g.block * g.h, TUBE_BLOCKS,
+            g.block * g.h, TUBE_BLOCKS, TUBE_TURN_BLOCKS,
         )  # fmt: skip
         return marked[g.piece_blocks]
 
