@@ -54,18 +54,24 @@ print(json.dumps({"seen": seen, "gl_loaded_before_render": loaded, "backend": ba
 """
 
 
+def _child(code: str, args, env: dict[str, str], cwd=None) -> subprocess.CompletedProcess:
+    """``python -c code args`` in a fresh process with ``env``."""
+    return subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=cwd,
+        timeout=600,
+        check=False,
+    )
+
+
 def _run(extra_env: dict[str, str], *args: str) -> dict:
     env = {k: v for k, v in os.environ.items() if k not in (*_GL_VARS, "DISPLAY")}
     env.pop("WAYLAND_DISPLAY", None)
     env.update(extra_env)
-    out = subprocess.run(
-        [sys.executable, "-c", _PROBE, *args],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=600,
-        check=False,
-    )
+    out = _child(_PROBE, args, env)
     assert out.returncode == 0, out.stderr[-3000:]
     return json.loads(out.stdout.strip().splitlines()[-1])
 
@@ -136,15 +142,7 @@ def test_a_mujoco_gl_that_mujoco_refuses_is_named_not_a_traceback(tmp_path):
         ["run", "paper_like", "--case", "c1", "--no-progress"],
         ["sweep", "--mode", "run", "--scenarios", "traps", "--out", "x.jsonl", "--jobs", "1"],
     ):
-        out = subprocess.run(
-            [sys.executable, "-c", main, *args],
-            capture_output=True,
-            text=True,
-            env=env,
-            cwd=tmp_path,
-            timeout=600,
-            check=False,
-        )
+        out = _child(main, args, env, cwd=tmp_path)
         assert out.returncode == 2, out.stderr[-2000:]
         lines = out.stderr.strip().splitlines()
         assert len(lines) == 1 and "MUJOCO_GL='bogus'" in lines[0], out.stderr[-2000:]

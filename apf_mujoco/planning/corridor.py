@@ -367,7 +367,7 @@ class CoarseGraph:
     block: int
     h: float
     #: Blocks across and up the grid.
-    blocks_shape: tuple[int, int] = (0, 0)
+    blocks_shape: tuple[int, int]
 
     @functools.cached_property
     def piece_blocks(self) -> np.ndarray:
@@ -388,12 +388,15 @@ class CoarseGraph:
         lab = self.label[np.asarray(padded_cells, dtype=np.int64)]
         return np.unique(lab[lab >= 0]).astype(np.int64)
 
-    def distances_from(self, sources: np.ndarray, source_d: np.ndarray | None = None) -> np.ndarray:
-        """Coarse distances of every piece from ``sources`` (a whole search)."""
+    def distances_from(
+        self, sources: np.ndarray, source_d: np.ndarray | None = None, limit: float = math.inf
+    ) -> np.ndarray:
+        """Coarse distances of every piece from ``sources``: exact up to
+        ``limit``; beyond it at least ``limit`` (``inf``: not reached)."""
         sources = np.asarray(sources, dtype=np.int64)
         d0 = np.zeros(len(sources)) if source_d is None else np.asarray(source_d, np.float64)
         zero = np.zeros(self.n_pieces)
-        return _dijkstra(self.indptr, self.indices, self.weights, sources, d0, zero, math.inf)
+        return _dijkstra(self.indptr, self.indices, self.weights, sources, d0, zero, limit)
 
 
 def coarse_graph(
@@ -494,10 +497,9 @@ class Corridor:
             dg = self._from_goal
             if dg is not None:
                 d = dg[pieces]
-                exact = d <= self._searched_to
                 if self._searched_to == math.inf or (
                     not whole
-                    and exact.all()
+                    and (d <= self._searched_to).all()
                     and (1.0 + CORRIDOR_SLACK) * float(d.max(initial=0.0)) + margin
                     <= self._searched_to
                 ):
@@ -509,10 +511,7 @@ class Corridor:
             else:  # a first guess: twice as far as the farthest piece's centre
                 far = np.hypot(*(g.centres[pieces, None] - g.centres[self._goal_pieces]).T)
                 limit = 2.0 * float(far.min(axis=0).max(initial=0.0)) + 4.0 * margin
-            dg = _dijkstra(
-                g.indptr, g.indices, g.weights, self._goal_pieces, self._goal_d,
-                np.zeros(g.n_pieces), limit,
-            )  # fmt: skip
+            dg = g.distances_from(self._goal_pieces, self._goal_d, limit)
             if not (dg[np.isfinite(dg)] > limit).any():
                 limit = math.inf  # nothing left beyond the limit: the search was whole
             self._from_goal, self._searched_to = dg, limit
