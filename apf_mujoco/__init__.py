@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -55,6 +56,9 @@ def _numba_cache_dir() -> None:
 
     numba only checks a cached function's own file, not the files of the
     functions it calls; a cache per source hash can never serve stale code.
+    numba reads the variable when it is first imported: when it was imported
+    before this package, its configuration is set too (else the kernels would
+    be cached beside the sources, where a changed callee is not noticed).
     """
     if "NUMBA_CACHE_DIR" in os.environ:
         return
@@ -64,7 +68,11 @@ def _numba_cache_dir() -> None:
         h.update(str(f.relative_to(here)).encode())
         h.update(f.read_bytes())
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    os.environ["NUMBA_CACHE_DIR"] = str(base / "apf-mujoco" / f"numba-{h.hexdigest()[:16]}")
+    path = str(base / "apf-mujoco" / f"numba-{h.hexdigest()[:16]}")
+    os.environ["NUMBA_CACHE_DIR"] = path
+    config = sys.modules.get("numba.core.config")
+    if config is not None and not getattr(config, "CACHE_DIR", ""):
+        config.CACHE_DIR = path
 
 
 _numba_cache_dir()

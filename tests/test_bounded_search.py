@@ -135,3 +135,24 @@ def test_searching_steps_are_not_stalling():
             step = res.path[1] - q
             q = q + step * min(1.0, 0.05 / max(float(np.hypot(*step)), 1e-9))
     assert reasons.count("searching") > 5
+
+
+def test_preparing_a_seen_map_makes_its_a_star_arrays_before_the_first_step():
+    """``prepare_seen_map`` (``Replanner.prepare``) fills the search arrays the
+    first A*-order search of the seen map uses, so that the first control step
+    does not: the search after it takes the prepared sets, none made anew."""
+    from apf_mujoco.planning.geodesic_grid import _PAD, _grid_shape
+    from apf_mujoco.planning.geodesic_way import prepare_seen_map
+    from apf_mujoco.planning.search_arrays import _POOLS, _pool
+
+    view = _seen_view(40.0)
+    _, nx, ny = _grid_shape(view, Tuning())
+    n = (ny + 2 * _PAD) * (nx + 2 * _PAD)
+    _POOLS.pop(n, None)  # as in a fresh process: no sets of earlier tests
+    prepare_seen_map(WorldView.from_shapes((40.0, 40.0), 0.2, []), Params(), Tuning())
+    pool = _pool(n)
+    made = [(s, s._band_next, s._listed) for s in pool.sets]
+    assert len(made) >= 1 and all(b is not None and li is not None for _, b, li in made)
+    geodesic.geodesic_way(view, (10.0, 20.0), (30.0, 20.0), Params(), Tuning())
+    assert {id(s) for s in pool.sets} == {id(s) for s, _, _ in made}
+    assert all(s._band_next is b and s._listed is li for s, b, li in made)

@@ -4,6 +4,7 @@ the robot model and the scenarios are package data, pyproject lists it all."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from importlib import resources
@@ -243,3 +244,29 @@ def test_missing_extra_error_survives_pickling() -> None:
     back = pickle.loads(pickle.dumps(err))
     assert type(back) is MissingExtraError and str(back) == str(err)
     assert (back.module, back.extra, back.what) == ("ompl", "bench", "the peers")
+
+
+# numba reads NUMBA_CACHE_DIR when it is first imported; a process that imports
+# it before apf_mujoco must still cache the kernels under the per-source-hash
+# folder, not beside the sources (where a changed callee is not noticed).
+_CACHE_PROBE = """
+import os, sys
+import numba  # first, as a user's own numba code would
+import apf_mujoco
+from apf_mujoco.planning import apf
+print(os.environ["NUMBA_CACHE_DIR"])
+print(apf.apf_steps._cache._cache_path)
+"""
+
+
+@pytest.mark.parametrize("numba_first", [True, False])
+def test_kernels_are_cached_by_source_hash_whatever_was_imported_first(numba_first: bool) -> None:
+    probe = _CACHE_PROBE if numba_first else _CACHE_PROBE.replace("import numba  #", "#")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, timeout=300, env=env
+    )
+    assert out.returncode == 0, out.stderr
+    wanted, got = out.stdout.strip().splitlines()[-2:]
+    assert Path(wanted).name.startswith("numba-"), wanted
+    assert Path(got).is_relative_to(Path(wanted)), (got, wanted)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
@@ -292,3 +293,43 @@ def test_min_clearance_from_the_near_geoms_is_the_least_over_every_geom():
         queries += 1
     assert len(scene.obstacle_geom_ids) > 400
     assert scene._nearest.full_measures <= 0.05 * queries
+
+
+def test_static_geoms_are_not_recomputed_and_the_motion_is_the_same():
+    """:func:`~apf_mujoco.sim.scene.skip_static_kinematics`: on in every built
+    scene, a static geom's pose is not recomputed by a step (a geom moved in the
+    model after the build stays where it was made; the robot and the mocap
+    movers move), with it off every step recomputes it; and a partially known
+    episode (rays, the clearance check, a moving obstacle) drives the same to
+    the bit either way."""
+    from apf_mujoco.sim.episode import run_episode
+    from apf_mujoco.sim.scene import skip_static_kinematics
+
+    scn = _custom()
+    scene = build_scene(scn, scn.cases[0])
+    m, d = scene.model, scene.data
+    flag = getattr(mujoco.mjtEnableBit, "mjENBL_SLEEP", None)
+    if flag is None:
+        pytest.skip("this MuJoCo has no sleeping (mjENBL_SLEEP)")
+    assert m.opt.enableflags & int(flag)  # on in every built scene
+    box = int(scene.static_obstacle_geom_ids[0])
+    made = d.geom_xpos[box].copy()
+    m.geom_pos[box, 0] += 1.0
+    scene.set_command(0.5, 0.0)
+    scene.step(5)
+    assert np.array_equal(d.geom_xpos[box], made)
+    assert scene.robot_xy()[0] > 1.0
+    skip_static_kinematics(m, on=False)
+    scene.step(1)
+    assert d.geom_xpos[box][0] == pytest.approx(made[0] + 1.0)
+
+    case = dataclasses.replace(scn.cases[0], knowledge="partial", time_limit=30.0)
+    runs = []
+    for on in (True, False):
+        scene = build_scene(scn, case)
+        skip_static_kinematics(scene.model, on=on)
+        runs.append(run_episode(scn, case, scene=scene, record_rangefinders=True))
+    assert runs[0].success and runs[0].sim_time_s > 5.0
+    assert runs[0].path == runs[1].path
+    assert runs[0].contacts == runs[1].contacts
+    assert runs[0].rangefinder_log == runs[1].rangefinder_log

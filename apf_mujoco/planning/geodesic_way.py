@@ -89,7 +89,8 @@ def prepare_seen_map(world: WorldView, params: Params, tuning: Tuning) -> None:
     of ``world``, the map without sensed points: :func:`field_on`)."""
     h, nx, ny = _grid_shape(world, tuning)
     D0 = preferred_clearance(params, tuning)
-    _pool((ny + 2 * _PAD) * (nx + 2 * _PAD)).reserve()
+    # the seen map's searches run in A*'s order once it holds points (uses_focused_search)
+    _pool((ny + 2 * _PAD) * (nx + 2 * _PAD)).reserve(nx * ny > tuning.seen_map_focus_cells)
     k = world.kernel
     static = static_clearances(k.boxes, k.circles, (k.width, k.height), k.radius, h, D0, _PAD)
     reserve_grid(static.shape)

@@ -81,10 +81,14 @@ class _ScratchPool:
         self.size = size if size is not None else max(2, min(16, _POOL_CELLS // max(n, 1)))
         self.sets: list[_Scratch] = []
 
-    def reserve(self) -> None:
-        """Allocate two sets now (a map's preparation), not at the first searches."""
+    def reserve(self, focused: bool = False) -> None:
+        """Allocate two sets now (a map's preparation), not at the first searches;
+        with ``focused`` also their A*-order arrays (``band_next``, ``listed``)."""
         while len(self.sets) < min(self.size, 2):
             self.sets.append(_Scratch(self.n))
+        if focused:
+            for s in self.sets:
+                s.band_next, s.listed  # noqa: B018 (made now, on first use)
 
     def acquire(self, field: _Owner) -> _Scratch:
         """A cleared set of arrays for ``field`` (taken from the field used longest ago)."""

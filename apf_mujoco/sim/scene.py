@@ -71,6 +71,7 @@ __all__ = [
     "WALL_THICKNESS",
     "Scene",
     "build_scene",
+    "skip_static_kinematics",
     "top_down_height",
 ]
 
@@ -410,6 +411,28 @@ class Scene:
         return self._nearest.least(self.robot_xy())
 
 
+def skip_static_kinematics(model: mujoco.MjModel, on: bool = True) -> bool:
+    """Let MuJoCo skip the static geoms' poses every step (``on``), or compute them all.
+
+    The obstacles are geoms of the world body: without this, every physics step
+    recomputes the pose of each of them (72 us a step for the 8000 cylinders of a
+    200 m forest, most of the step). MuJoCo's sleeping (``mjENBL_SLEEP``) skips
+    static bodies; no tree is allowed to sleep (``mjSLEEP_NEVER``), so nothing
+    else changes and the motion is the same to the bit
+    (``tests/test_sim_scene.py``). Static poses are computed when ``MjData`` is
+    made and at every reset. Returns whether it is on (``False`` with a MuJoCo
+    without sleeping: then every step computes every pose, as before)."""
+    flag = getattr(getattr(mujoco, "mjtEnableBit", None), "mjENBL_SLEEP", None)
+    if flag is None or not hasattr(model, "tree_sleep_policy"):
+        return False
+    if on:
+        model.tree_sleep_policy[:] = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
+        model.opt.enableflags |= int(flag)
+    else:
+        model.opt.enableflags &= ~int(flag)
+    return on
+
+
 def build_scene(
     scenario: Scenario,
     case: Case,
@@ -429,6 +452,7 @@ def build_scene(
     # the real view height (a 179.2 m world or larger needs fovy >= 180 m: model only)
     top = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "top_down")
     model.cam_fovy[top] = top_down_height(*scenario.world_size)
+    skip_static_kinematics(model)
     data = mujoco.MjData(model)
 
     def rid(obj: mujoco.mjtObj, name: str) -> int:
