@@ -187,3 +187,29 @@ def test_replanning_episode_reports_its_step_times():
     assert stats["p95"] == pytest.approx(float(np.percentile(t, 95)))
     assert stats["max"] == pytest.approx(float(t.max()))
     assert stats["median"] <= stats["p95"] <= stats["max"]
+
+
+def test_the_heap_is_frozen_while_the_loop_runs_and_only_then():
+    """``heap_frozen``: every control step runs with the objects made before the
+    loop frozen (kept out of the garbage collector's full passes), they are
+    unfrozen after it, and a process that froze objects itself keeps its freeze."""
+    import gc
+
+    scn = _world()
+    counts: list[int] = []
+
+    def hook(ctx):
+        counts.append(gc.get_freeze_count())
+        return None
+
+    assert gc.get_freeze_count() == 0
+    ep = run_episode(scn, scn.cases[0], control_hook=hook)
+    assert ep.success and len(counts) > 10
+    assert min(counts) > 0
+    assert gc.get_freeze_count() == 0
+    gc.freeze()
+    try:
+        run_episode(scn, scn.cases[0], control_hook=hook)
+        assert gc.get_freeze_count() > 0  # not unfrozen (frozen objects may die)
+    finally:
+        gc.unfreeze()

@@ -55,10 +55,12 @@ tracker, clearance filter, speed governor; shared with the Gymnasium expert
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import gc
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -81,6 +83,7 @@ __all__ = [
     "EpisodeResult",
     "TrackingControl",
     "goal_winding_deg",
+    "heap_frozen",
     "known_obstacle_rows",
     "needs_replanning",
     "run_episode",
@@ -575,5 +578,26 @@ def run_episode(
         clearance_filter=clearance_filter,
         cut_loops=cut_loops,
     )
-    loop.run()
+    with heap_frozen():
+        loop.run()
     return loop.result(fields, wall0, replan_hook)
+
+
+@contextlib.contextmanager
+def heap_frozen() -> Iterator[None]:
+    """Keep the objects made before the control loop out of the garbage
+    collector's full passes while it runs (:func:`gc.freeze`; unfrozen after).
+
+    A full pass reads every object the process holds: 75-95 ms in a benchmark
+    process of some 170 000, which landed in control steps (86 ms in one of the
+    200 m forest). Frozen, a pass reads only what the loop itself made. Nothing
+    is frozen where the process froze objects already (its freeze is its own)
+    or has the collector off."""
+    if not gc.isenabled() or gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
