@@ -189,27 +189,33 @@ def test_replanning_episode_reports_its_step_times():
     assert stats["median"] <= stats["p95"] <= stats["max"]
 
 
-def test_the_heap_is_frozen_while_the_loop_runs_and_only_then():
-    """``heap_frozen``: every control step runs with the objects made before the
-    loop frozen (kept out of the garbage collector's full passes), they are
-    unfrozen after it, and a process that froze objects itself keeps its freeze."""
+def test_full_collections_are_deferred_while_the_loop_runs_and_only_then():
+    """``full_collections_deferred``: every control step runs with the garbage
+    collector's oldest threshold out of reach (no full pass), the young ones as
+    they were, and the thresholds are put back after the loop, also when the
+    process had set its own."""
     import gc
 
+    from apf_mujoco.sim.episode import _NO_FULL_PASS
+
     scn = _world()
-    counts: list[int] = []
+    seen: list[tuple[int, int, int]] = []
 
     def hook(ctx):
-        counts.append(gc.get_freeze_count())
+        seen.append(gc.get_threshold())
         return None
 
-    assert gc.get_freeze_count() == 0
+    before = gc.get_threshold()
+    assert before[2] < _NO_FULL_PASS
     ep = run_episode(scn, scn.cases[0], control_hook=hook)
-    assert ep.success and len(counts) > 10
-    assert min(counts) > 0
-    assert gc.get_freeze_count() == 0
-    gc.freeze()
+    assert ep.success and len(seen) > 10
+    assert set(seen) == {(before[0], before[1], _NO_FULL_PASS)}
+    assert gc.get_threshold() == before
+    gc.set_threshold(500, 7, 3)
     try:
+        seen.clear()
         run_episode(scn, scn.cases[0], control_hook=hook)
-        assert gc.get_freeze_count() > 0  # not unfrozen (frozen objects may die)
+        assert set(seen) == {(500, 7, _NO_FULL_PASS)}
+        assert gc.get_threshold() == (500, 7, 3)
     finally:
-        gc.unfreeze()
+        gc.set_threshold(*before)

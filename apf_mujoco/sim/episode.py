@@ -82,8 +82,8 @@ __all__ = [
     "EpisodeContext",
     "EpisodeResult",
     "TrackingControl",
+    "full_collections_deferred",
     "goal_winding_deg",
-    "heap_frozen",
     "known_obstacle_rows",
     "needs_replanning",
     "run_episode",
@@ -578,26 +578,27 @@ def run_episode(
         clearance_filter=clearance_filter,
         cut_loops=cut_loops,
     )
-    with heap_frozen():
+    with full_collections_deferred():
         loop.run()
     return loop.result(fields, wall0, replan_hook)
 
 
 @contextlib.contextmanager
-def heap_frozen() -> Iterator[None]:
-    """Keep the objects made before the control loop out of the garbage
-    collector's full passes while it runs (:func:`gc.freeze`; unfrozen after).
+def full_collections_deferred() -> Iterator[None]:
+    """Defer the garbage collector's full passes while the control loop runs:
+    its oldest generation's threshold is raised for the loop and put back after
+    (:func:`gc.set_threshold`); the young generations are collected as always.
 
     A full pass reads every object the process holds: 75-95 ms in a benchmark
-    process of some 170 000, which landed in control steps (86 ms in one of the
-    200 m forest). Frozen, a pass reads only what the loop itself made. Nothing
-    is frozen where the process froze objects already (its freeze is its own)
-    or has the collector off."""
-    if not gc.isenabled() or gc.get_freeze_count():
-        yield
-        return
-    gc.freeze()
+    process of some 180 000, which landed in control steps (85 ms of one of the
+    200 m forest). After the loop the next full pass runs as it would have."""
+    young, middle, old = gc.get_threshold()
+    gc.set_threshold(young, middle, _NO_FULL_PASS)
     try:
         yield
     finally:
-        gc.unfreeze()
+        gc.set_threshold(young, middle, old)
+
+
+#: The oldest generation's threshold while a loop runs: never reached.
+_NO_FULL_PASS = 2**31 - 1
