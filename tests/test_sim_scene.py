@@ -308,10 +308,12 @@ def test_static_geoms_are_not_recomputed_and_the_motion_is_the_same():
     scn = _custom()
     scene = build_scene(scn, scn.cases[0])
     m, d = scene.model, scene.data
-    flag = getattr(mujoco.mjtEnableBit, "mjENBL_SLEEP", None)
-    if flag is None:
-        pytest.skip("this MuJoCo has no sleeping (mjENBL_SLEEP)")
-    assert m.opt.enableflags & int(flag)  # on in every built scene
+    from apf_mujoco.sim.scene import SLEEP_SKIPS_STATIC_FROM, _version
+
+    if _version(mujoco.__version__) < SLEEP_SKIPS_STATIC_FROM:
+        assert not skip_static_kinematics(m)
+        pytest.skip(f"MuJoCo {mujoco.__version__}: static poses computed every step")
+    assert m.opt.enableflags & int(mujoco.mjtEnableBit.mjENBL_SLEEP)  # on in every scene
     box = int(scene.static_obstacle_geom_ids[0])
     made = d.geom_xpos[box].copy()
     m.geom_pos[box, 0] += 1.0
@@ -333,3 +335,16 @@ def test_static_geoms_are_not_recomputed_and_the_motion_is_the_same():
     assert runs[0].path == runs[1].path
     assert runs[0].contacts == runs[1].contacts
     assert runs[0].rangefinder_log == runs[1].rangefinder_log
+
+
+def test_static_geoms_are_computed_every_step_before_the_checked_mujoco(monkeypatch):
+    """Before :data:`~apf_mujoco.sim.scene.SLEEP_SKIPS_STATIC_FROM` the scene steps
+    as it always did: sleeping stays off."""
+    from apf_mujoco.sim.scene import skip_static_kinematics
+
+    monkeypatch.setattr(mujoco, "__version__", "4.1.9")
+    scn = _custom()
+    scene = build_scene(scn, scn.cases[0])
+    assert not skip_static_kinematics(scene.model)
+    flag = getattr(mujoco.mjtEnableBit, "mjENBL_SLEEP", 0)
+    assert not scene.model.opt.enableflags & int(flag)

@@ -67,6 +67,7 @@ __all__ = [
     "OFFSCREEN_SIZE",
     "RAY_HEIGHT",
     "ROBOT_PREFIX",
+    "SLEEP_SKIPS_STATIC_FROM",
     "TARGET_MARKER_RADIUS",
     "WALL_THICKNESS",
     "Scene",
@@ -411,6 +412,20 @@ class Scene:
         return self._nearest.least(self.robot_xy())
 
 
+#: The MuJoCo release from which :func:`skip_static_kinematics` is used.
+SLEEP_SKIPS_STATIC_FROM = (4, 2)
+
+
+def _version(text: str) -> tuple[int, ...]:
+    """``"4.2.0"`` -> ``(4, 2, 0)`` (a part that is not a number ends it)."""
+    out = []
+    for part in text.split("."):
+        if not part.isdigit():
+            break
+        out.append(int(part))
+    return tuple(out)
+
+
 def skip_static_kinematics(model: mujoco.MjModel, on: bool = True) -> bool:
     """Let MuJoCo skip the static geoms' poses every step (``on``), or compute them all.
 
@@ -420,10 +435,15 @@ def skip_static_kinematics(model: mujoco.MjModel, on: bool = True) -> bool:
     static bodies; no tree is allowed to sleep (``mjSLEEP_NEVER``), so nothing
     else changes and the motion is the same to the bit
     (``tests/test_sim_scene.py``). Static poses are computed when ``MjData`` is
-    made and at every reset. Returns whether it is on (``False`` with a MuJoCo
-    without sleeping: then every step computes every pose, as before)."""
+    made and at every reset. Returns whether it is on: ``False`` before MuJoCo
+    :data:`SLEEP_SKIPS_STATIC_FROM` (the first release checked here: the mocap
+    movers are awake and the static poses kept; earlier sleeping skipped static
+    bodies only while a tree slept), where every step computes every pose, as
+    before."""
     flag = getattr(getattr(mujoco, "mjtEnableBit", None), "mjENBL_SLEEP", None)
     if flag is None or not hasattr(model, "tree_sleep_policy"):
+        return False
+    if _version(mujoco.__version__) < SLEEP_SKIPS_STATIC_FROM:
         return False
     if on:
         model.tree_sleep_policy[:] = mujoco.mjtSleepPolicy.mjSLEEP_NEVER
