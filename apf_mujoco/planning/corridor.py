@@ -309,10 +309,7 @@ def _tube_blocks(
             continue
         m = 0
         while True:
-            if m == chain.shape[0]:
-                c2 = np.empty(2 * m, dtype=np.int64)
-                c2[:m] = chain[:m]
-                chain = c2
+            chain = grown(chain, m)
             chain[m] = v
             m += 1
             if seen[v]:

@@ -60,6 +60,12 @@ def uses_corridor(world: WorldView, tuning: Tuning) -> bool:
     return _big_grid(world, tuning, tuning.geodesic_corridor_cells)
 
 
+def uses_tube(world: WorldView, tuning: Tuning) -> bool:
+    """Whether a corridor search of ``world`` (:func:`uses_corridor`) keeps to the
+    tube round the taut coarse way (mechanism ``corridor_tube``)."""
+    return uses_corridor(world, tuning) and tuning.enabled("corridor_tube")
+
+
 def map_graph(world: WorldView, params: Params, tuning: Tuning) -> CoarseGraph:
     """The coarse graph of ``world``'s geodesic grid (built once per view)."""
     h, _, _ = _grid_shape(world, tuning)
@@ -90,7 +96,9 @@ def prepare_seen_map(world: WorldView, params: Params, tuning: Tuning) -> None:
     h, nx, ny = _grid_shape(world, tuning)
     D0 = preferred_clearance(params, tuning)
     # the seen map's searches run in A*'s order once it holds points (uses_focused_search)
-    _pool((ny + 2 * _PAD) * (nx + 2 * _PAD)).reserve(nx * ny > tuning.seen_map_focus_cells)
+    _pool((ny + 2 * _PAD) * (nx + 2 * _PAD)).reserve(
+        _big_grid(world, tuning, tuning.seen_map_focus_cells)
+    )
     k = world.kernel
     static = static_clearances(k.boxes, k.circles, (k.width, k.height), k.radius, h, D0, _PAD)
     reserve_grid(static.shape)
@@ -114,8 +122,7 @@ def geodesic_field(
     h, _, _ = _grid_shape(world, tuning)
     D0 = preferred_clearance(params, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
-    corridor = uses_corridor(world, tuning)
-    tube = corridor and tuning.enabled("corridor_tube")
+    corridor, tube = uses_corridor(world, tuning), uses_tube(world, tuning)
     key = (float(g[0]), float(g[1]), h, D0, margin, tuning.clearance_cost, corridor, tube)
     memo = world.memo("geodesic")
     if key in memo:
@@ -151,7 +158,7 @@ def _new_field(
     return GeodesicField(
         g, h, margin, D0, tuning.clearance_cost, clr, seeds, seed_d, graph,
         _pool(clr.size), focused=uses_focused_search(world, tuning),
-        tube=tuning.enabled("corridor_tube"),
+        tube=uses_tube(world, tuning),
     )  # fmt: skip
 
 

@@ -583,6 +583,10 @@ def run_episode(
     return loop.result(fields, wall0, replan_hook)
 
 
+#: The oldest generation's threshold while a loop runs: never reached.
+_NO_FULL_PASS = 2**31 - 1
+
+
 @contextlib.contextmanager
 def full_collections_deferred() -> Iterator[None]:
     """Defer the garbage collector's full passes while the control loop runs:
@@ -598,7 +602,3 @@ def full_collections_deferred() -> Iterator[None]:
         yield
     finally:
         gc.set_threshold(young, middle, old)
-
-
-#: The oldest generation's threshold while a loop runs: never reached.
-_NO_FULL_PASS = 2**31 - 1
