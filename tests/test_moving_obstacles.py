@@ -5,7 +5,9 @@ Switched off (``moving_prediction``), the robot meets a cylinder crossing its
 way in the world families with movers; switched on, it lets it pass. Switched
 off (``moving_clearance``), the velocity commands hold a cylinder that comes at
 the robot as if it stood, and it runs the robot down; switched on, the robot
-gives way.
+gives way. Switched off (``moving_wedge``), a box coming down the lane the robot
+drives up is told from a wall only by the head-on test, too late, and hits it;
+switched on, it is seen moving from afar and the robot keeps out of its way.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import pytest
 from apf_mujoco.bench.families import family_scenario
 from apf_mujoco.planning import moving_obstacles as mo
 from apf_mujoco.planning.perception import simulate_scan
-from apf_mujoco.planning.scenario import Box, Cylinder, Tuning
+from apf_mujoco.planning.scenario import Box, Cylinder, Tuning, scenario_from_dict
 from apf_mujoco.planning.world import WorldView
 from apf_mujoco.sim.episode import run_episode
 
@@ -104,6 +106,132 @@ def test_the_head_on_test_against_a_plain_loop():
         assert np.array_equal(got, want)
 
 
+def _wedge_reference(h, prev, nxt, origins, bearings, reach, beyond):
+    """:func:`mo._in_seen_wedge` as plain loops over every pair of neighbouring rays."""
+    wedge = np.full((len(h), len(origins)), -1)
+    for a, p in enumerate(h):
+        for k, o in enumerate(origins):
+            n = len(bearings[k])
+            angle = np.r_[0.0, bearings[k][1:]] + bearings[k][0]
+            phi = math.atan2(p[1] - o[1], p[0] - o[0])
+            for i in range(n):
+                j = (i + 1) % n
+                s = (angle[j] - angle[i]) % (2 * math.pi)
+                if (phi - angle[i]) % (2 * math.pi) >= s or s >= math.pi / 2:
+                    continue  # not between these two rays (or they are too far apart)
+                near = min(reach[k][i], reach[k][j]) * (math.cos(s / 2) - math.sin(s / 2))
+                if near >= math.hypot(*(p - o)) + beyond:
+                    wedge[a, k] = i
+    return np.array([
+        any(
+            wedge[a, k] >= 0 and b >= 0 and wedge[b, k] >= 0 and wedge[b, k] != wedge[a, k]
+            for k in range(len(origins))
+            for b in (prev[a], nxt[a])
+        )
+        for a in range(len(h))
+    ], dtype=bool)  # fmt: skip
+
+
+def test_the_wedge_test_against_a_plain_loop():
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        m, K, n = int(rng.integers(1, 20)), int(rng.integers(1, 5)), int(rng.integers(3, 40))
+        h = rng.uniform(0.0, 4.0, (m, 2))
+        origins = rng.uniform(0.0, 4.0, (K, 2))
+        # rays in ring order, unevenly spread (a user's ring), from a random yaw
+        a = np.sort(rng.uniform(0, 2 * math.pi, (K, n)), axis=1) + rng.uniform(-3, 3, (K, 1))
+        bearings = np.array([mo.ring_bearings(np.c_[np.cos(r), np.sin(r)]) for r in a])
+        reach = rng.uniform(0.5, 5.0, (K, n))
+        prev = np.where(rng.random(m) < 0.8, np.arange(m) - 1, -1)
+        nxt = np.where(rng.random(m) < 0.8, np.arange(1, m + 1), -1)
+        nxt[-1] = -1
+        got = mo._in_seen_wedge(h, prev, nxt, origins, bearings, reach, 0.15)
+        want = _wedge_reference(h, prev, nxt, origins, bearings, reach, 0.15)
+        assert np.array_equal(got, want)
+    # rays out of ring order: no bearings, and the scan is left out of the wedge test
+    assert len(mo.ring_bearings(np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]]))) == 0
+
+
+@pytest.mark.parametrize("n_rays", [36, 72])
+def test_boxes_and_posts_driven_at_and_past_are_not_in_a_seen_wedge(n_rays, monkeypatch):
+    """Static boxes seen while the robot drives at them, past their corners and
+    round them (corners between the rays come nearer than the hits on their
+    faces), and posts thinner than a gap between rays (hidden between two rays,
+    then hit): the wedge test takes no hit for a moving one. (The head-on test,
+    switched off here, takes a few single hits of corners and posts whose run
+    links them to a wall behind; a single hit makes no track.)"""
+    monkeypatch.setattr(mo, "_passed_head_on", lambda h, *_: np.zeros(len(h), dtype=bool))
+    shapes = [Box((6.0, 6.0), (1.0, 1.0), 0.4), Box((3.0, 8.5), (2.0, 0.4))]
+    shapes += [Cylinder((8.5, 3.5), 0.3)]
+    shapes += [Cylinder((0.8 + 0.9 * i, 5.0), 0.05) for i in range(3)]  # a row of thin posts
+    for path in (
+        np.c_[np.linspace(1.0, 4.6, 80), np.linspace(1.5, 6.0, 80)],  # at the box's corner
+        np.c_[np.linspace(1.0, 11.0, 160), np.full(160, 4.2)],  # past the posts and the box
+        6.0 + 1.5 * np.c_[np.cos(np.linspace(0, 6, 160)), np.sin(np.linspace(0, 6, 160))],
+    ):
+        movers = mo.MovingObstacles(SIZE)
+        for k, q in enumerate(path):
+            scan = simulate_scan(q, shapes, 3.0, n_rays, world_size=SIZE)
+            assert not movers.moving_hits(scan, 0.05 * k).any(), (k, q)
+
+
+def _head_on_box_scans(n_rays: int):
+    """A 0.6 x 0.4 m box coming down at 0.5 m/s at a robot driving up at it at 0.7 m/s
+    (36 rays of 2.5 m: the world of ``tests/test_sim_scene.py``'s patrol, unknown)."""
+    for k in range(60):
+        t = 0.05 * k
+        q = np.array([7.9 + 0.016 * k, 4.0 + 0.031 * k])
+        box = Box((8.0, 8.2 - 0.5 * t), (0.6, 0.4), 0.3)
+        yield t, simulate_scan(q, [box], 2.5, n_rays, world_size=SIZE)
+
+
+def test_a_box_coming_head_on_is_seen_moving_from_afar():
+    """The box's rays never pass near its new hits (the robot drives along them),
+    so the head-on test alone sees it move only when it is near; the wedge test
+    sees it well before."""
+
+    def first_seen_gap(wedge: bool) -> float:
+        movers = mo.MovingObstacles(SIZE, wedge=wedge)
+        for t, scan in _head_on_box_scans(36):
+            if movers.moving_hits(scan, t).sum() >= mo.MIN_HITS:
+                return float(scan.distances[scan.hit].min())  # from the robot's centre
+        return 0.0
+
+    assert first_seen_gap(True) > 1.4  # 1.59 m
+    assert first_seen_gap(False) < 1.2  # 0.98 m
+
+
+def _patrol_world():
+    """10 x 8 m, a box patrolling x = 8 at 0.5 m/s across the way to the goal;
+    36 rays of 2.5 m. Unknown, the robot drives up the box's lane as it comes back."""
+    return scenario_from_dict({
+        "format": 1, "name": "patrol", "world": {"size": [10.0, 8.0]},
+        "robot": {"radius": 0.35, "max_speed": 0.7}, "sensing": {"range": 2.5, "rays": 36},
+        "obstacles": [
+            {"type": "box", "center": [5.0, 4.0], "size": [2.0, 1.0], "yaw": 0.5},
+            {"type": "cylinder", "center": [2.0, 6.0], "radius": 0.5},
+        ],
+        "moving_obstacles": [{
+            "type": "box", "size": [0.6, 0.4], "yaw": 0.3, "path": [[8, 1], [8, 7]],
+            "speed": 0.5, "loop": True,
+        }],
+        "cases": [{"name": "c", "start": [1.0, 1.0], "goal": [9.0, 7.0], "knowledge": "unknown"}],
+    })  # fmt: skip
+
+
+def test_the_wedge_test_is_what_keeps_the_robot_off_a_box_coming_down_its_lane():
+    """Unknown, 36 rays: told by the head-on test alone (``moving_wedge`` off), the
+    box coming back down its lane is seen moving 0.5 m away and hits the robot,
+    which braked in the lane; with the wedge test the robot keeps out of its way."""
+    scn = _patrol_world()
+    on = run_episode(scn, scn.cases[0])
+    assert on.success and not on.collided and on.contacts == [], on.reason
+    off = run_episode(
+        dataclasses.replace(scn, tuning=Tuning(without={"moving_wedge"})), scn.cases[0]
+    )
+    assert off.collided and any("moving_obstacle" in g for pair in off.contacts for g in pair)
+
+
 def test_evasion_steps_out_of_the_sweep_and_not_into_a_wall():
     wall = np.column_stack([np.linspace(0.0, 12.0, 241), np.full(241, 5.0)])  # y = 5
     sweep = np.column_stack([np.full(20, 6.0), np.linspace(5.5, 7.5, 20)])  # x = 6, above it
@@ -137,18 +265,20 @@ def test_prediction_is_what_keeps_the_robot_off_a_crossing_cylinder(
     assert off.collided and any("moving_obstacle" in g for pair in off.contacts for g in pair)
 
 
-@pytest.mark.parametrize(
-    ("family", "size", "seed", "case"),
-    [("forest", 20.0, 2, 1), ("rooms", 20.0, 0, 0)],
-)
-def test_giving_way_is_what_keeps_the_robot_off_a_cylinder_that_comes_at_it(
-    family, size, seed, case
-):
-    """Unknown worlds where a patrolling cylinder comes at the robot faster than the
-    planner's way round its sweep takes it off: the velocity commands must hold
-    the approach *relative* to the cylinder (``moving_clearance``)."""
-    scn = family_scenario(family, size=size, seed=seed, n_cases=2, knowledge="unknown", movers=2)
-    c = scn.cases[case]
+@pytest.mark.parametrize("world", ["forest-20m-seed0-c2", "patrol"])
+def test_giving_way_is_what_keeps_the_robot_off_an_obstacle_that_comes_at_it(world):
+    """Unknown worlds where a patrolling obstacle comes at the robot faster than the
+    planner's way round its sweep takes it off (a cylinder in a forest; a box
+    coming down the robot's lane, seen moving only 1.6 m away with 36 rays): the
+    velocity commands must hold the approach *relative* to it (``moving_clearance``).
+    (The rooms and forest worlds this test drove before the wedge test of the
+    moving hits now keep off without it: the obstacle is seen moving earlier.)"""
+    if world == "patrol":
+        scn = _patrol_world()
+        c = scn.cases[0]
+    else:
+        scn = family_scenario("forest", size=20.0, seed=0, n_cases=2, knowledge="unknown", movers=2)
+        c = scn.cases[1]
     on = run_episode(scn, c)
     assert on.success and not on.collided and on.contacts == [], on.reason
     off = run_episode(dataclasses.replace(scn, tuning=Tuning(without={"moving_clearance"})), c)

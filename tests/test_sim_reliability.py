@@ -297,3 +297,28 @@ def test_seen_clearance_is_what_keeps_off_the_corners():
     assert off.collided or off.min_clearance < 0.002, off.min_clearance
     on = _sensed_corner_run("warehouse-grid-14m-seed9-c2")
     assert on.success and not on.collided and on.min_clearance >= 0.005
+
+
+def _dense_grid(seed: int):
+    """The families' dense grid (0.45 m cells, 25 % blocked; robot radius 0.2: its
+    one-cell gaps are 0.05 m of free C-space, half the seen map's 0.1 m cell)."""
+    from apf_mujoco.bench.families import family_scenario
+
+    return family_scenario("dense_grid", size=20.0, seed=seed, n_cases=2, knowledge="partial")
+
+
+@pytest.mark.parametrize(("seed", "case"), [(0, "c2")])
+def test_finer_grid_is_what_finds_a_partial_worlds_passage_narrower_than_the_cells(seed, case):
+    """A partially known dense grid: the seen map's grid does not connect start and
+    goal; the static map's finer grids do (as a known map's). Off, rules (a)-(d)
+    follow walls round the cells until the time limit; on, the goal is reached
+    without contact in about 20 s."""
+    from dataclasses import replace
+
+    scn = _dense_grid(seed)
+    c = replace(scn.case(case), time_limit=60.0)
+    on = run_episode(scn, c)
+    assert on.success and not on.collided and on.contacts == [], on.reason
+    assert on.sim_time_s < 40.0
+    off = run_episode(_without(scn, "finer_grid"), c)
+    assert not off.success and off.reason in ("timeout", "stalled", "wall_lap"), off.reason

@@ -28,8 +28,9 @@ MECHANISMS: dict[str, str] = {
     "visible_sides": "sensed rules (a)-(b): go to the side in sensing range, Fig. 8(a)-(b)",
     "moving_tendency": "sensed rule (c): keep the tendency of the last five moves, Fig. 8(c)-(e)",
     "geodesic_escape": "rules ours, known map: escape along the way to the goal on the map",
-    "finer_grid": "rules ours, known map: where the grid does not connect the stop to the goal "
-    "but the free space does, the way is searched on finer grids",
+    "finer_grid": "rules ours, known map (and a partial world's static map): where the grid "
+    "does not connect the stop to the goal but the free space does, the way is searched on "
+    "finer grids",
     "geodesic_corridor": "rules ours, known map: the geodesic search keeps to a corridor (speed)",
     "corridor_tube": "rules ours, known map: the corridor is a tube round the coarse way pulled "
     "taut, not every way within the slack (speed)",
@@ -38,6 +39,8 @@ MECHANISMS: dict[str, str] = {
     "changed, not started over (speed)",
     "moving_prediction": "rules ours, sensed worlds: keep off where moving obstacles will be",
     "moving_clearance": "rules ours, sensed worlds: velocity commands give way to moving obstacles",
+    "moving_wedge": "rules ours, unknown worlds: a hit moves where an earlier scan saw free space "
+    "between two rays, past the nearest a corner hidden between them could be",
     "seen_clearance": "unknown worlds: velocity commands keep off all that was seen near "
     "the robot (the obstacle memory) and off corners between rays, not only the current hits",
     "walk_back": "rules ours: walk back along the APF run to where the way to the goal is shorter",

@@ -8,9 +8,13 @@ or closes the gap the robot was heading for. :class:`MovingObstacles` (rules
 
 * **which hits move**: in a partial world, the hits the static map does not
   explain (moving obstacles are seen only this way, SCENARIO.md); in an
-  unknown world, the hits where a ray of a recent scan passed head-on
-  (something is now where there was free space; a ray that grazes a wall
-  passes close to the wall's points before its hit, and does not count);
+  unknown world, the hits where something is now that a recent scan saw as
+  free space: a ray of it passed head-on (a ray that grazes a wall passes
+  close to the wall's points before its hit, and does not count), or the
+  hit lies well inside the wedge between two of its rays, nearer than what
+  the two reached by more than a corner hidden between them could be
+  (:func:`_in_seen_wedge`; a box coming straight at a robot that drives
+  towards it is seen this way, its rays never passing near its new hits);
 * **tracks**: the moving hits, grouped (:data:`LINK` m) into obstacles, are
   matched to the tracks of the previous steps by their centroids; a track's
   velocity is the least-squares slope of its centroid over the last
@@ -53,6 +57,22 @@ LAG = 3
 PASS_LATERAL = 0.03
 PASS_BEYOND = 0.2
 SIN_GRAZING = math.sin(math.radians(GRAZING_DEG))
+#: ... or when it lies in the wedge between two neighbouring rays of one of the
+#: last WEDGE_HISTORY scans (at least LAG ago) that both reached more than
+#: WEDGE_BEYOND (m) beyond it, past the nearest a static corner hidden between
+#: them could be (the between-rays factor ``cos(s/2) - sin(s/2)`` of their
+#: reach, ``s`` the angle between them). 1 s at 20 Hz: a box closing at 0.5 m/s
+#: has come 0.5 m nearer, enough for 36 rays at 2 m (factor 0.91).
+WEDGE_HISTORY = 20
+WEDGE_BEYOND = 0.15
+#: Of those scans, every WEDGE_EVERY-th is looked at (what a face comes nearer
+#: between two scans is a few cm: the scan between adds little).
+WEDGE_EVERY = 2
+#: ... and so does a neighbour of it on one face: hits within WEDGE_FACE gaps
+#: between rays of each other (a face at up to 60 degrees to the rays), the two
+#: in different wedges. A post thinner than a wedge lay hidden in it; a ray
+#: passing between two hits of one face went through where the face is now.
+WEDGE_FACE = 2.0
 #: Only hits this close (m) are checked for motion.
 WATCH = 2.0
 #: Moving hits closer than this (m) are one obstacle, of at least MIN_HITS hits.
@@ -111,10 +131,15 @@ class Track:
 class MovingObstacles:
     """Moving hits, their tracks and predicted sweep (module doc); one per episode."""
 
-    def __init__(self, size: tuple[float, float]) -> None:
+    def __init__(self, size: tuple[float, float], *, wedge: bool = True) -> None:
         self.size = size
-        #: The last :data:`HISTORY` scans' rays: (origin, directions, reach).
-        self._history: deque[tuple[np.ndarray, np.ndarray, np.ndarray]] = deque(maxlen=HISTORY)
+        #: Whether the wedge test (:func:`_in_seen_wedge`, mechanism ``moving_wedge``)
+        #: tells moving hits too, beside the head-on test.
+        self.wedge = wedge
+        #: The last :data:`WEDGE_HISTORY` scans' rays, in ring buffers (slot
+        #: ``(head - a) % WEDGE_HISTORY`` the scan ``a`` steps ago): origins,
+        #: directions, reach, :func:`ring_bearings` (and whether they are in ring order).
+        self._history = _ScanHistory()
         self.tracks: list[Track] = []
 
     def moving_hits(self, scan: Scan, t: float) -> np.ndarray:
@@ -125,24 +150,32 @@ class MovingObstacles:
         it); then this scan's rays join the history."""
         hit = np.flatnonzero(scan.hit)
         moving = np.zeros(len(hit), dtype=bool)
-        old = list(self._history)[: max(0, len(self._history) - LAG + 1)]
+        past = self._history
+        past.fit(len(scan.distances))
         # only hits within WATCH of the robot: what may run into it soon
         near = np.flatnonzero(scan.distances[hit] <= WATCH)
-        if len(near) and old:
-            origins = np.array([o for o, _, _ in old])
-            dirs = np.array([u for _, u, _ in old])
-            reach = np.array([r for _, _, r in old])
-            moving[near] = _passed_head_on(
-                scan.points[hit[near]], _tangents(scan, hit[near]), origins, dirs, reach,
-                PASS_LATERAL, PASS_BEYOND, SIN_GRAZING,
+        if len(near) and past.count >= LAG:
+            h = scan.points[hit[near]]
+            k = past.slots(LAG, HISTORY)
+            passed = _passed_head_on(
+                h, _tangents(scan, hit[near]), past.origins[k], past.directions[k],
+                past.reach[k], PASS_LATERAL, PASS_BEYOND, SIN_GRAZING,
             )  # fmt: skip
-        if moving.any():  # the ends of a run are silhouettes, grazed by the rays beside them
-            ids = segment_runs(scan)
-            n = len(ids)
-            inner = (ids[(hit - 1) % n] == ids[hit]) & (ids[(hit + 1) % n] == ids[hit])
-            moving &= inner
-        reach = np.where(scan.hit, scan.distances, scan.max_range)
-        self._history.append((scan.origin.copy(), scan.directions.copy(), reach))
+            if passed.any():  # the ends of a run are silhouettes, grazed by the rays beside them
+                ids = segment_runs(scan)
+                n = len(ids)
+                r = hit[near]
+                passed &= (ids[(r - 1) % n] == ids[r]) & (ids[(r + 1) % n] == ids[r])
+            moving[near] = passed
+            # a silhouette is never inside a wedge: one of its two rays met the obstacle
+            k = past.slots(LAG, WEDGE_HISTORY, WEDGE_EVERY)
+            k = k[past.ringed[k]]
+            if self.wedge and len(k):
+                prev, nxt = _outline_neighbours(scan, hit[near])
+                moving[near] |= _in_seen_wedge(
+                    h, prev, nxt, past.origins[k], past.bearings[k], past.reach[k], WEDGE_BEYOND
+                )
+        past.add(scan)
         return moving
 
     def update(self, points: np.ndarray, t: float, min_hits: int = 1) -> np.ndarray:
@@ -208,6 +241,24 @@ class MovingObstacles:
         )
 
 
+def _outline_neighbours(scan: Scan, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each of ``rays`` (hits, in ring order), the index into ``rays`` of the
+    ray before and after it (-1: none) when that one hits within
+    :data:`WEDGE_FACE` gaps between rays of it: one face (obstacle runs link
+    posts far apart, through whose gap a ray may pass)."""
+    n = len(scan.distances)
+    pts = scan.points
+    where = np.full(n, -1, dtype=np.int64)
+    where[rays] = np.arange(len(rays))
+    reach = WEDGE_FACE * scan.distances[rays] * (2.0 * math.pi / n)
+    out = []
+    for other in ((rays - 1) % n, (rays + 1) % n):
+        idx = where[other]
+        gap = np.hypot(*(pts[other] - pts[rays]).T)
+        out.append(np.where((idx >= 0) & (gap <= reach), idx, -1))
+    return out[0], out[1]
+
+
 def _tangents(scan: Scan, rays: np.ndarray) -> np.ndarray:
     """Unit direction of the outline at each hit of ``rays``: towards its
     neighbours of the same obstacle run (zero where it has none)."""
@@ -248,6 +299,107 @@ def _passed_head_on(h, tangent, origins, dirs, reach, lateral_max, beyond, sin_g
                 if any_dir or abs(ux * ty - uy * tx) >= sin_graze:
                     out[a] = True
                     break
+            if out[a]:
+                break
+    return out
+
+
+class _ScanHistory:
+    """The rays of the last :data:`WEDGE_HISTORY` scans of ``n`` rays, in ring buffers."""
+
+    def __init__(self) -> None:
+        self.n = -1
+        self.count = 0
+        self.head = 0
+
+    def fit(self, n: int) -> None:
+        """Make room for scans of ``n`` rays (forgetting scans of another count)."""
+        if n == self.n:
+            return
+        H = WEDGE_HISTORY
+        self.n, self.count, self.head = n, 0, 0
+        self.origins = np.zeros((H, 2))
+        self.directions = np.zeros((H, n, 2))
+        self.reach = np.zeros((H, n))
+        self.bearings = np.zeros((H, n))
+        self.ringed = np.zeros(H, dtype=bool)
+
+    def slots(self, lo: int, hi: int, every: int = 1) -> np.ndarray:
+        """The slots of the kept scans ``lo``, ``lo + every``, ... up to ``hi`` steps ago."""
+        ages = np.arange(lo, min(hi, self.count) + 1, every)
+        return (self.head - ages) % WEDGE_HISTORY
+
+    def add(self, scan: Scan) -> None:
+        k = self.head
+        self.origins[k] = scan.origin
+        self.directions[k] = scan.directions
+        self.reach[k] = np.where(scan.hit, scan.distances, scan.max_range)
+        b = ring_bearings(scan.directions)
+        self.ringed[k] = len(b) == self.n
+        if self.ringed[k]:
+            self.bearings[k] = b
+        self.head = (k + 1) % WEDGE_HISTORY
+        self.count = min(self.count + 1, WEDGE_HISTORY)
+
+
+def ring_bearings(directions: np.ndarray) -> np.ndarray:
+    """The first ray's bearing (rad), then each further ray's angle on from it,
+    increasing within one turn: the rays in ring order; empty when they are not."""
+    a = np.arctan2(directions[:, 1], directions[:, 0])
+    rel = np.mod(a - a[0], 2.0 * math.pi)
+    if len(rel) < 3 or not (np.diff(rel) > 0.0).all():
+        return np.zeros(0)
+    return np.concatenate([a[:1], rel[1:]])
+
+
+@njit(cache=True)
+def _in_seen_wedge(h, prev, nxt, origins, bearings, reach, beyond):
+    """Per hit ``h[a]``: whether it and a neighbour on its outline (``prev[a]``,
+    ``nxt[a]``: indices into ``h``, -1 for none) lie, for one of the scans from
+    ``origins[k]`` (rays in ring order, :func:`ring_bearings` ``bearings[k]``),
+    each between two neighbouring rays that both reached more than ``beyond``
+    past it even after the between-rays factor ``cos(s/2) - sin(s/2)`` (``s``
+    their angle: nearer than a static corner hidden between them can be), the
+    two in different such wedges (a post thinner than a wedge, hidden in it
+    then, is not taken for a mover: a ray passed between the two)."""
+    m = h.shape[0]
+    K = origins.shape[0]
+    n = bearings.shape[1]
+    two_pi = 2.0 * math.pi
+    wedge = np.full((m, K), -1, dtype=np.int64)
+    farthest = np.empty(K)
+    for k in range(K):
+        farthest[k] = reach[k].max()
+    for a in range(m):
+        for k in range(K):
+            rx = h[a, 0] - origins[k, 0]
+            ry = h[a, 1] - origins[k, 1]
+            if math.hypot(rx, ry) + beyond > farthest[k]:
+                continue  # no ray of that scan reached as far
+            rel = (math.atan2(ry, rx) - bearings[k, 0]) % two_pi
+            lo, hi = 0, n  # the last ray at or before rel (ray 0 at angle 0)
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if bearings[k, mid] <= rel:
+                    lo = mid
+                else:
+                    hi = mid
+            j = lo + 1 if lo + 1 < n else 0
+            s = (two_pi if j == 0 else bearings[k, j]) - (0.0 if lo == 0 else bearings[k, lo])
+            if s >= 0.5 * math.pi:
+                continue
+            factor = math.cos(0.5 * s) - math.sin(0.5 * s)
+            if min(reach[k, lo], reach[k, j]) * factor >= math.hypot(rx, ry) + beyond:
+                wedge[a, k] = lo
+    out = np.zeros(m, dtype=np.bool_)
+    for a in range(m):
+        for k in range(K):
+            w = wedge[a, k]
+            if w < 0:
+                continue
+            for b in (prev[a], nxt[a]):
+                if b >= 0 and wedge[b, k] >= 0 and wedge[b, k] != w:
+                    out[a] = True
             if out[a]:
                 break
     return out

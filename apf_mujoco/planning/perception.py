@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -53,15 +54,21 @@ class Scan:
         object.__setattr__(self, "directions", u)
         object.__setattr__(self, "origin", np.asarray(self.origin, dtype=float).reshape(2))
 
-    @property
+    @cached_property
     def hit(self) -> np.ndarray:
-        return np.isfinite(self.distances) & (self.distances < self.max_range)
+        """Whether each ray hit something within range (computed once per scan,
+        read-only, as :attr:`points`: a scan's arrays are not changed after it is made)."""
+        out = np.isfinite(self.distances) & (self.distances < self.max_range)
+        out.setflags(write=False)
+        return out
 
-    @property
+    @cached_property
     def points(self) -> np.ndarray:
         """World-frame hit point of every ray (NaN where nothing was hit)."""
         d = np.where(self.hit, self.distances, np.nan)
-        return self.origin + self.directions * d[:, None]
+        out = self.origin + self.directions * d[:, None]
+        out.setflags(write=False)
+        return out
 
 
 def _link_gap(scan: Scan, d: np.ndarray) -> np.ndarray:

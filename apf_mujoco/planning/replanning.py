@@ -149,7 +149,7 @@ class Replanner:
         )
         #: Rules "ours", sensed worlds: the moving obstacles seen, and their sweep.
         self.movers = (
-            MovingObstacles(scenario.world_size)
+            MovingObstacles(scenario.world_size, wedge=self.tuning.enabled("moving_wedge"))
             if self.seen is not None and self.tuning.enabled("moving_prediction")
             else None
         )
@@ -341,6 +341,9 @@ class Replanner:
             return self._result(t0, pts, False, "searching", view)
         if way is None and movers_near:  # a moving obstacle closes the way: let it pass
             return self._result(t0, here[None], False, "waiting", view)
+        if way is None and self.knowledge == "partial":  # a passage narrower than the
+            # grid's cell? Searched on the static map, whose finer grids are built once
+            way = seen.finer_way_from(self.static_view, view, here, g)
         if way is None:
             waited = seen.no_way(t)
             if waited >= self.tuning.unreachable_after_s and seen.cut_off(view, here, g):

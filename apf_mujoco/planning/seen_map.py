@@ -52,7 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apf_mujoco.planning.geodesic import GeodesicField, geodesic_field, way_on
+from apf_mujoco.planning.geodesic import GeodesicField, finer_way, geodesic_field, way_on
 from apf_mujoco.planning.geodesic_way import field_on
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.scenario import Params, Tuning
@@ -104,6 +104,9 @@ class SeenMapEscape:
         self.pending_steps = 0
         #: Cells the searches for ways settled (the work: for tests and benchmarks).
         self.cells_settled = 0
+        #: Ways found on finer grids (:meth:`finer_way_from`): for tests and benchmarks.
+        self.finer_ways = 0
+        self._finer_failed_at: int | None = None
         self._search: GeodesicField | None = None
         self._field: GeodesicField | None = None
         self._step = 0
@@ -151,9 +154,39 @@ class SeenMapEscape:
             self.way = None
             self.pending = True
             return self._clear_part(view, q)
+        self._adopt(view, pts, goal)
+        return pts
+
+    def _adopt(self, view: WorldView, pts: np.ndarray, goal: np.ndarray) -> None:
+        """Keep ``pts`` as the way: each segment to keep the clearance it has."""
         keep = 1.0 - self.tuning.rs_tolerance_fraction
         floor = keep * np.minimum(view.path_clearances(pts), self.params.D0)
         self.way = SeenWay(pts, floor, np.array(goal, dtype=float), self._step)
+
+    def finer_way_from(
+        self, static: WorldView, view: WorldView, q: np.ndarray, goal: np.ndarray
+    ) -> np.ndarray | None:
+        """Partial worlds, where :meth:`way_from` found no way on ``view``: the way
+        on finer grids of the ``static`` map (:func:`~apf_mujoco.planning.geodesic.finer_way`,
+        as a known map's: built once per map) -- a passage narrower than the
+        grid's cell, as the one-cell gaps of the families' dense grids (0.05 m
+        once the robot's radius is taken off) -- kept as the way while ``view``
+        (the static map and the moving obstacles seen) leaves it clear (``None``:
+        none, or ``view`` cuts it). After a try that found none, the next is made
+        :data:`SENSED_FINER_RETRY` steps later."""
+        if self._finer_failed_at is not None and (
+            self._step - self._finer_failed_at < SENSED_FINER_RETRY
+        ):
+            return None
+        pts = None
+        if static.clearance(q) >= 0.0 and static.clearance(goal) >= 0.0:
+            pts = finer_way(static, q, goal, self.params, self.tuning)
+        if pts is None or len(pts) < 2 or view.path_clearances(pts).min() < 0.0:
+            self._finer_failed_at = self._step
+            return None
+        self._finer_failed_at = None
+        self.finer_ways += 1
+        self._adopt(view, pts, goal)
         return pts
 
     def _field_for(self, view: WorldView, goal: np.ndarray) -> GeodesicField | None:
@@ -260,6 +293,10 @@ class SeenMapEscape:
             return False  # a point inside what was seen: the map is wrong, not the goal
         return not bounded.connected(q, goal, merge="components")
 
+
+#: :meth:`SeenMapEscape.finer_way_from`: the steps after a try that found no way
+#: before the next.
+SENSED_FINER_RETRY = 20
 
 #: The distance within which a path of one point counts as standing (m).
 STANDING = 1e-9
