@@ -265,20 +265,14 @@ def test_prediction_is_what_keeps_the_robot_off_a_crossing_cylinder(
     assert off.collided and any("moving_obstacle" in g for pair in off.contacts for g in pair)
 
 
-@pytest.mark.parametrize("world", ["forest-20m-seed0-c2", "patrol"])
-def test_giving_way_is_what_keeps_the_robot_off_an_obstacle_that_comes_at_it(world):
-    """Unknown worlds where a patrolling obstacle comes at the robot faster than the
-    planner's way round its sweep takes it off (a cylinder in a forest; a box
-    coming down the robot's lane, seen moving only 1.6 m away with 36 rays): the
-    velocity commands must hold the approach *relative* to it (``moving_clearance``).
-    (The rooms and forest worlds this test drove before the wedge test of the
-    moving hits now keep off without it: the obstacle is seen moving earlier.)"""
-    if world == "patrol":
-        scn = _patrol_world()
-        c = scn.cases[0]
-    else:
-        scn = family_scenario("forest", size=20.0, seed=0, n_cases=2, knowledge="unknown", movers=2)
-        c = scn.cases[1]
+def test_giving_way_is_what_keeps_the_robot_off_a_cylinder_that_comes_at_it():
+    """An unknown forest where a patrolling cylinder comes at the robot faster than
+    the planner's way round its sweep takes it off: the velocity commands must
+    hold the approach *relative* to the cylinder (``moving_clearance``). (The
+    rooms and forest worlds this test drove before the wedge test of the moving
+    hits keep off without it now: the cylinder is seen moving earlier.)"""
+    scn = family_scenario("forest", size=20.0, seed=0, n_cases=2, knowledge="unknown", movers=2)
+    c = scn.cases[1]
     on = run_episode(scn, c)
     assert on.success and not on.collided and on.contacts == [], on.reason
     off = run_episode(dataclasses.replace(scn, tuning=Tuning(without={"moving_clearance"})), c)

@@ -147,7 +147,9 @@ class MovingObstacles:
         lies where a ray of one of the last :data:`HISTORY` scans (at least
         :data:`LAG` scans ago) passed head-on (within :data:`PASS_LATERAL` of it,
         and on for :data:`PASS_BEYOND` beyond it, not grazing the wall through
-        it); then this scan's rays join the history."""
+        it), or (``wedge``) it and a neighbour on its face lie in the seen free
+        space between the rays of one of the last :data:`WEDGE_HISTORY` scans
+        (:func:`_in_seen_wedge`); then this scan's rays join the history."""
         hit = np.flatnonzero(scan.hit)
         moving = np.zeros(len(hit), dtype=bool)
         past = self._history
