@@ -376,7 +376,8 @@ def _in_seen_wedge(h, prev, nxt, origins, bearings, reach, beyond):
         for k in range(K):
             rx = h[a, 0] - origins[k, 0]
             ry = h[a, 1] - origins[k, 1]
-            if math.hypot(rx, ry) + beyond > farthest[k]:
+            need = math.hypot(rx, ry) + beyond
+            if need > farthest[k]:
                 continue  # no ray of that scan reached as far
             rel = (math.atan2(ry, rx) - bearings[k, 0]) % two_pi
             lo, hi = 0, n  # the last ray at or before rel (ray 0 at angle 0)
@@ -391,7 +392,7 @@ def _in_seen_wedge(h, prev, nxt, origins, bearings, reach, beyond):
             if s >= 0.5 * math.pi:
                 continue
             factor = math.cos(0.5 * s) - math.sin(0.5 * s)
-            if min(reach[k, lo], reach[k, j]) * factor >= math.hypot(rx, ry) + beyond:
+            if min(reach[k, lo], reach[k, j]) * factor >= need:
                 wedge[a, k] = lo
     out = np.zeros(m, dtype=np.bool_)
     for a in range(m):

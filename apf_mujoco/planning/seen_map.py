@@ -104,8 +104,7 @@ class SeenMapEscape:
         self.pending_steps = 0
         #: Cells the searches for ways settled (the work: for tests and benchmarks).
         self.cells_settled = 0
-        #: Ways found on finer grids (:meth:`finer_way_from`): for tests and benchmarks.
-        self.finer_ways = 0
+        #: The step of the last :meth:`finer_way_from` that found no way.
         self._finer_failed_at: int | None = None
         self._search: GeodesicField | None = None
         self._field: GeodesicField | None = None
@@ -185,7 +184,6 @@ class SeenMapEscape:
             self._finer_failed_at = self._step
             return None
         self._finer_failed_at = None
-        self.finer_ways += 1
         self._adopt(view, pts, goal)
         return pts
 
