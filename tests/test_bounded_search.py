@@ -12,8 +12,11 @@ bounded per control step (a work budget, resumed at the next step).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from apf_mujoco.planning import geodesic
+from apf_mujoco.planning.focused_search import grid_norm
+from apf_mujoco.planning.geodesic_grid import _MOVES
 from apf_mujoco.planning.replanning import Replanner
 from apf_mujoco.planning.scenario import Params, Tuning, scenario_from_dict
 from apf_mujoco.planning.seen_map import SeenMapEscape
@@ -55,6 +58,48 @@ def test_focused_search_settles_a_fraction_of_dijkstras_cells():
         work.append(field.settled)
     assert np.allclose(ways[0], ways[1])
     assert work[0] < 0.5 * work[1], work
+
+
+def _lattice_distances(n: int) -> np.ndarray:
+    """Plain-Python Dijkstra over the 16 moves on an open (2n+1)^2 lattice from
+    its centre: the reference of :func:`grid_norm` at integer offsets."""
+    import heapq
+
+    dist = {(0, 0): 0.0}
+    heap = [(0.0, 0, 0)]
+    while heap:
+        d, i, j = heapq.heappop(heap)
+        if d > dist[(i, j)]:
+            continue
+        for di, dj in _MOVES:
+            a, b = i + int(di), j + int(dj)
+            nd = d + float(np.hypot(di, dj))
+            if max(abs(a), abs(b)) <= n and nd < dist.get((a, b), np.inf):
+                dist[(a, b)] = nd
+                heapq.heappush(heap, (nd, a, b))
+    out = np.empty((2 * n + 1, 2 * n + 1))
+    for (i, j), d in dist.items():
+        out[j + n, i + n] = d
+    return out
+
+
+def test_the_a_star_key_is_the_grid_metric_a_consistent_lower_bound():
+    """The key's lower bound (:func:`grid_norm`) is the length of the shortest
+    chain of the 16 moves at every integer offset (a plain-Python Dijkstra on an
+    open lattice; within 12 cells, where the lattice's edge cannot bend a
+    chain), at least the straight distance, and consistent at any real point:
+    no move shortens it by more than the move's length."""
+    n = 24
+    ref = _lattice_distances(n)
+    for j in range(-12, 13):
+        for i in range(-12, 13):
+            assert grid_norm(float(i), float(j)) == pytest.approx(ref[j + n, i + n], rel=1e-12)
+    rng = np.random.default_rng(3)
+    for x, y in rng.uniform(-30.0, 30.0, size=(2000, 2)):
+        here = grid_norm(x, y)
+        assert here >= np.hypot(x, y) - 1e-12
+        for di, dj in _MOVES * rng.uniform(0.05, 0.3):
+            assert here <= np.hypot(di, dj) + grid_norm(x + di, y + dj) + 1e-12
 
 
 def test_a_budgeted_search_resumed_gives_the_way_of_an_unbounded_one():

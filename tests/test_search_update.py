@@ -116,7 +116,10 @@ def test_a_change_far_from_the_goal_keeps_the_search_near_the_goal(focused):
     question at the other; then a short wall appears next to the cell asked
     about (where a robot sees it). The moved search keeps most of its cells,
     answers the question again with a small part of the work of a new search,
-    and gives the new search's distance."""
+    and gives the new search's distance. In A*'s order the cells of the heap
+    whose tentative distance came from a cell the change leaves settled keep it
+    too: only the settled cells past the change's radius and the heap's cells
+    that came from them get a distance anew (all of the heap did before)."""
     n, h = 120, 0.1
     free = np.ones((n, n), dtype=bool)
     free[5:115, 20] = False
@@ -126,11 +129,16 @@ def test_a_change_far_from_the_goal_keeps_the_search_near_the_goal(focused):
     field, _, _ = _field(free, factor, goal_cell, h, focused)
     field.settle(ask)
     before = int(np.isfinite(field.distances(np.arange(n * n))).sum())
+    queue = field.tentative
     free[50:70, 100] = False  # a wall 1 m before the cell asked about
     moved, (padded, seeds, seed_dist), eff = _field(free, factor, goal_cell, h, focused)
     work0 = field.settled
     field.rebase(padded, seeds, seed_dist)
     kept = int(np.isfinite(field.distances(np.arange(n * n))).sum())
+    if focused:
+        assert queue > 200 and kept < before
+        kept_in_queue = queue - (field.rewound - (before - kept))  # 0: the heap redone
+        assert kept_in_queue >= 0.3 * queue, (field.rewound, before - kept, queue)
     field.settle(ask)
     moved.settle(ask)
     assert kept >= 0.6 * before

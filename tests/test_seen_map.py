@@ -7,7 +7,7 @@
 * ``ObstacleMemory(evidence=True)``: a ray grazing a wall does not forget it, a
   moved obstacle is forgotten, the wall between rays is filled in (and a door
   is not);
-* the compiled point grouping and the vectorised run labelling against plain
+* the compiled point grouping and grazing test and the vectorised run labelling against plain
   Python references.
 """
 
@@ -21,9 +21,11 @@ import pytest
 from apf_mujoco.planning import geodesic
 from apf_mujoco.planning.perception import (
     FILL_GAP,
+    GRAZING_DEG,
     ObstacleMemory,
     Scan,
     _component_labels,
+    _grazing,
     _grid_components,
     _linked_pairs,
     filled_gaps,
@@ -160,6 +162,91 @@ def test_a_grazing_ray_does_not_forget_the_wall():
         kept[evidence] = least
     assert kept[True] == pytest.approx(1.0, abs=0.02)
     assert kept[False] < kept[True]
+
+
+def _grazing_reference(pts, idx, u, cell):
+    """:func:`_grazing` in plain Python, point by point."""
+    out = []
+    for a, i in enumerate(idx):
+        near = [p - pts[i] for p in pts if float(np.hypot(*(p - pts[i]))) ** 2 <= (3 * cell) ** 2]
+        sxx = sum(d[0] * d[0] for d in near)
+        syy = sum(d[1] * d[1] for d in near)
+        sxy = sum(d[0] * d[1] for d in near)
+        theta = 0.5 * math.atan2(2.0 * sxy, sxx - syy)
+        sin = abs(u[a][0] * math.sin(theta) - u[a][1] * math.cos(theta))
+        out.append(len(near) >= 3 and sin < math.sin(math.radians(GRAZING_DEG)))
+    return np.array(out, dtype=bool)
+
+
+def test_the_compiled_grazing_test_is_the_plain_python_one():
+    """Walls of points at random angles with noise and stray points, rays at
+    random directions: the compiled kernel and the reference agree on every
+    point (both true and false answers occur)."""
+    rng = np.random.default_rng(11)
+    answers = []
+    for _ in range(40):
+        a = rng.uniform(0, np.pi)
+        t = np.arange(-1.0, 1.0, 0.1)
+        wall = np.column_stack([t * np.cos(a), t * np.sin(a)]) + rng.normal(0, 0.01, (len(t), 2))
+        pts = np.vstack([wall, rng.uniform(-1.5, 1.5, (8, 2))])
+        idx = rng.choice(len(pts), size=10, replace=False).astype(np.int64)
+        b = rng.uniform(0, 2 * np.pi, 10)
+        u = np.column_stack([np.cos(b), np.sin(b)])
+        got = _grazing(pts, idx, u, 0.1)
+        assert np.array_equal(got, _grazing_reference(pts, idx, u, 0.1))
+        answers.extend(got)
+    assert 0 < sum(answers) < len(answers)
+
+
+def _cells(pts: np.ndarray, cell: float = 0.1) -> list[tuple[int, int]]:
+    return [(math.floor(x / cell), math.floor(y / cell)) for x, y in pts]
+
+
+def test_a_wall_seen_again_leaves_the_memory_as_it_was():
+    """Rescanned from nearby poses (the same cells hit at other points of them),
+    every cell remembered from a hit keeps its point to the bit, so the seen map changes only
+    where something new is seen; with the point replaced at every hit, as
+    before, nearly all of them moved."""
+    wall = Box((5.0, 5.0), (8.0, 0.2))
+    mem = ObstacleMemory(evidence=True)
+    first = simulate_scan((5.0, 3.6), [wall], 3.0, 72)
+    mem.update(first)
+    hit = set(_cells(first.points[first.hit]))  # (filled-in points may give way to hits)
+    before = {c: tuple(p) for c, p in zip(_cells(mem.points), mem.points, strict=True) if c in hit}
+    assert len(before) > 20
+    hits_elsewhere = 0
+    for dx in (0.013, 0.031, -0.027, 0.046):
+        scan = simulate_scan((5.0 + dx, 3.6 + dx / 3), [wall], 3.0, 72)
+        hits = scan.points[scan.hit]
+        hits_elsewhere += sum(
+            c in before and tuple(p) != before[c] for c, p in zip(_cells(hits), hits, strict=True)
+        )
+        mem.update(scan)
+    after = dict(zip(_cells(mem.points), map(tuple, mem.points), strict=True))
+    assert hits_elsewhere > 20  # the cells were hit again, at other points
+    assert all(after[c] == p for c, p in before.items())
+
+
+def test_a_hit_replaces_a_filled_in_point():
+    """A wall seen from afar is filled in between its rays; driving up to it, the
+    rays hit cells that hold filled-in points: each cell ever hit holds a hit
+    point of its own, and filled-in points are left only where no ray hit."""
+    wall = Box((5.0, 7.0), (8.0, 0.2))
+    mem = ObstacleMemory(evidence=True)
+    hits_by_cell: dict[tuple[int, int], set] = {}
+    replaced = 0
+    for y in np.linspace(4.3, 6.0, 12):
+        scan = simulate_scan((5.0, y), [wall], 3.0, 72)
+        hits = scan.points[scan.hit]
+        known = set(_cells(mem.points))
+        for c, p in zip(_cells(hits), hits, strict=True):
+            replaced += c in known and c not in hits_by_cell
+            hits_by_cell.setdefault(c, set()).add(tuple(p))
+        mem.update(scan)
+    assert replaced > 5  # cells filled in first, hit later
+    for c, p in zip(_cells(mem.points), mem.points, strict=True):
+        if c in hits_by_cell:
+            assert tuple(p) in hits_by_cell[c]
 
 
 def test_a_moved_obstacle_is_forgotten():

@@ -113,6 +113,9 @@ class GeodesicField:
         #: Cells settled by this field's searches, restarts and rebases included
         #: (the work done: for tests and benchmarks).
         self.work = 0
+        #: Focused searches: the cells the last :meth:`rebase` forgot and gave a
+        #: tentative distance anew (for tests and benchmarks).
+        self.rewound = 0
         #: A seen map's grid this search moves on with
         #: (:func:`~apf_mujoco.planning.geodesic_way.field_on`; else ``None``).
         self.seen_grid: SeenGrid | None = None
@@ -220,17 +223,18 @@ class GeodesicField:
             return
         off = np.hypot(*(self.centres(seeds) - self.goal).T) - seed_dist
         slack = max(0.0, float(off.max(initial=0.0))) + 1e-9
+        frontier, box = self._frontier()
         m = _change_radius(
             np.asarray(cells, dtype=np.int64), np.asarray(was, dtype=np.float64),
             self._clr_flat, s.dist, s.done, self._W, _PAD, self.h,
-            float(self.goal[0]), float(self.goal[1]), slack,
+            float(self.goal[0]), float(self.goal[1]), slack, frontier, box,
         )  # fmt: skip
         if m == math.inf:
             return
         delta, via1, via2, length = self._tables
         s.stamp += 1
         if self.focused:  # the settled cells by distance band: only those past m are read
-            front = _rewind_bands(
+            front, self.rewound = _rewind_bands(
                 self._clr_flat, self.margin, self._D0, self._cost, s.dist, s.nxt, s.done,
                 s.mark, s.stamp, self._band_head, s.band_next, _BAND, self._hv[: self._state[0]],
                 m, self._seeds, self._seed_dist, delta, via1, via2, length, self._reverse,
@@ -243,6 +247,23 @@ class GeodesicField:
             length, self._reverse,
         )  # fmt: skip
         self._queue(touched, front)
+
+    def _frontier(self) -> tuple[float, np.ndarray]:
+        """The least key of the queue and the targets' box it is keyed for (NaN:
+        Dijkstra's order, keyed by distance; then the start of its bucket): no
+        cell the search has not settled is nearer the goal than that, less the
+        key's bound on to the box (:func:`_change_radius`). ``inf`` when the
+        queue is empty (every cell the search reaches is settled); ``-inf``
+        when its keys are not computed yet (moved on, not asked since)."""
+        if self.focused:
+            if self._state[0] == 0:
+                return math.inf, self._box
+            if np.isnan(self._box).any():
+                return -math.inf, self._box
+            return float(self._hk[0]), self._box
+        if self._state[2] == 0:
+            return math.inf, np.full(4, np.nan)
+        return float(self._state[0]) * self.h, np.full(4, np.nan)
 
     def _requeue(self, front: np.ndarray) -> None:
         """The heap of an A*-order search after :func:`_rewind_bands`: its tentative
@@ -315,6 +336,15 @@ class GeodesicField:
         if self._scratch is None or self._scratch.owner is not self:
             return 0
         return self._settled
+
+    @property
+    def tentative(self) -> int:
+        """How many cells have a distance the search has not settled yet (its queue)."""
+        s = self._scratch
+        if s is None or s.owner is not self:
+            return 0
+        t = np.unique(self._touched())
+        return int(np.count_nonzero(np.isfinite(s.dist[t]) & ~s.done[t]))
 
     def _padded(self, cells: np.ndarray) -> np.ndarray:
         j, i = np.divmod(np.asarray(cells, dtype=np.int64), self.shape[1])

@@ -267,23 +267,33 @@ FILL_GAP = 0.6
 GRAZING_DEG = 25.0
 
 
-def _grazing(pts: np.ndarray, idx: np.ndarray, u: np.ndarray, cell: float) -> np.ndarray:
+@njit(cache=True)
+def _grazing(pts, idx, u, cell):
     """Per point ``pts[idx]``: whether the ray direction ``u`` runs along the wall
     through it (its neighbours within 3 cells give the wall's direction, the
     principal axis of their offsets; a point with fewer than two is no wall). A
     ray that meets a face at a small angle passes within half a cell of the
     face's points before the one it hits."""
-    if len(idx) == 0:
-        return np.zeros(0, dtype=bool)
-    d = pts[None, :, :] - pts[idx][:, None, :]
-    dx, dy = d[..., 0], d[..., 1]
-    near = dx * dx + dy * dy <= (3.0 * cell) ** 2
-    sxx = (near * dx * dx).sum(axis=1)
-    syy = (near * dy * dy).sum(axis=1)
-    sxy = (near * dx * dy).sum(axis=1)
-    theta = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)  # the principal axis
-    sin = np.abs(u[:, 0] * np.sin(theta) - u[:, 1] * np.cos(theta))
-    return (near.sum(axis=1) >= 3) & (sin < math.sin(math.radians(GRAZING_DEG)))
+    out = np.zeros(idx.shape[0], dtype=np.bool_)
+    r2 = (3.0 * cell) ** 2
+    limit = math.sin(math.radians(GRAZING_DEG))
+    for a in range(idx.shape[0]):
+        px = pts[idx[a], 0]
+        py = pts[idx[a], 1]
+        sxx = syy = sxy = 0.0
+        count = 0
+        for b in range(pts.shape[0]):
+            dx = pts[b, 0] - px
+            dy = pts[b, 1] - py
+            if dx * dx + dy * dy <= r2:
+                sxx += dx * dx
+                syy += dy * dy
+                sxy += dx * dy
+                count += 1
+        if count >= 3:
+            theta = 0.5 * math.atan2(2.0 * sxy, sxx - syy)  # the principal axis
+            out[a] = abs(u[a, 0] * math.sin(theta) - u[a, 1] * math.cos(theta)) < limit
+    return out
 
 
 class ObstacleMemory:
@@ -299,7 +309,11 @@ class ObstacleMemory:
     its hit -- and only after :data:`PASSES_TO_FORGET` such passes without a hit
     in between; and the wall between neighbouring hits of one obstacle run is
     remembered too (:func:`filled_gaps`, up to :data:`FILL_GAP` m), so that a wall
-    seen from afar does not show the gaps between its rays as doors.
+    seen from afar does not show the gaps between its rays as doors. A cell keeps
+    the point it was first given (a hit replaces a filled-in one): a wall seen
+    again leaves the memory as it was, so the map seen so far -- and the search
+    on it (:mod:`apf_mujoco.planning.search_update`) -- changes only where
+    something new is seen, not at every wall in view at every step.
     """
 
     def __init__(self, cell: float = 0.1, *, evidence: bool = False) -> None:
@@ -311,6 +325,7 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._count = np.zeros(0, dtype=np.int64)
+        self._filled = np.zeros(0, dtype=bool)  # the point is a filled-in one, not a hit
 
     def __len__(self) -> int:
         return len(self._keys) if self.evidence else len(self._cells)
@@ -408,26 +423,33 @@ class ObstacleMemory:
                 alive = self._count > 0
                 if not alive.all():
                     self._keys, self._xy = self._keys[alive], self._xy[alive]
-                    self._count = self._count[alive]
+                    self._count, self._filled = self._count[alive], self._filled[alive]
         if keep is not None:  # remember only the hits of the rays kept
             d = np.where(np.asarray(keep, dtype=bool), scan.distances, np.inf)
             scan = Scan(scan.origin, scan.directions, d, scan.max_range)
         new = scan.points[scan.hit]
+        filled = np.zeros(len(new), dtype=bool)
         fill = filled_gaps(scan, self.cell, FILL_GAP)
         if len(fill):  # hits last: in a cell with both, the hit is kept
             new = np.vstack([fill, new])
+            filled = np.concatenate([np.ones(len(fill), dtype=bool), filled])
         if len(new) == 0:
             return
         keys = self._cell_keys(new)
         # one point per cell: the last of this scan's
         last = len(keys) - 1 - np.unique(keys[::-1], return_index=True)[1]
-        keys, new = keys[last], new[last]
+        keys, new, filled = keys[last], new[last], filled[last]
         at = np.searchsorted(self._keys, keys)
         old = np.zeros(len(keys), dtype=bool)
         if len(self._keys):
             old = (at < len(self._keys)) & (self._keys[np.minimum(at, len(self._keys) - 1)] == keys)
         o = at[old]
-        self._xy[o] = new[old]
+        # a cell keeps its point (a wall seen again stays where it was: the seen
+        # map changes only where something new is seen), unless a hit comes
+        # where a filled-in point was
+        better = self._filled[o] & ~filled[old]
+        self._xy[o[better]] = new[old][better]
+        self._filled[o[better]] = False
         self._count[o] = np.minimum(self._count[o] + 1, PASSES_TO_FORGET)
         fresh = ~old
         if fresh.any():
@@ -435,6 +457,7 @@ class ObstacleMemory:
             self._keys = np.insert(self._keys, ins, keys[fresh])
             self._xy = np.insert(self._xy, ins, new[fresh], axis=0)
             self._count = np.insert(self._count, ins, PASSES_TO_FORGET)
+            self._filled = np.insert(self._filled, ins, filled[fresh])
 
     def _cell_keys(self, xy: np.ndarray) -> np.ndarray:
         """One integer per memory cell (row-major; worlds up to 1e7 cells a side)."""
@@ -458,13 +481,19 @@ class ObstacleMemory:
         return _grid_components(pts, float(link))
 
 
+#: A cell and the 4 neighbours after it (column, row): every pair of
+#: neighbouring cells is one cell and one of its 4.
+_FORWARD = np.array([(0, 0), (0, 1), (1, -1), (1, 0), (1, 1)], dtype=np.int64)
+
+
 @njit(cache=True)
 def _grid_components(pts, link):
     """Connected components of ``pts`` linked at squared distance ``<= link**2``,
     numbered in the order of their lowest point index: what
     :func:`_linked_pairs` and :func:`_component_labels` give (their reference),
     with a hash of ``link``-wide cells (a point's links are in the 3 x 3 cells
-    round its own) and a union-find whose roots are the lowest indices."""
+    round its own: each pair of cells is looked at once, from the first) and a
+    union-find whose roots are the lowest indices."""
     n = pts.shape[0]
     cx = np.empty(n, dtype=np.int64)
     cy = np.empty(n, dtype=np.int64)
@@ -487,35 +516,35 @@ def _grid_components(pts, link):
     parent = np.arange(n)
     L2 = link * link
     for p in range(n):
-        for di in range(-1, 2):
-            for dj in range(-1, 2):
-                k = (cx[p] + 1 + di) * span + (cy[p] + 1 + dj)
-                if dense:
-                    a = first[k]
-                    end = first[k + 1]
-                else:
-                    a = np.searchsorted(sk, k)
-                    end = a
-                    while end < n and sk[end] == k:
-                        end += 1
-                while a < end:
-                    q = order[a]
-                    a += 1
-                    if q <= p:
-                        continue
-                    dx = pts[p, 0] - pts[q, 0]
-                    dy = pts[p, 1] - pts[q, 1]
-                    if dx * dx + dy * dy <= L2:
-                        rp = p
-                        while parent[rp] != rp:
-                            rp = parent[rp]
-                        rq = q
-                        while parent[rq] != rq:
-                            rq = parent[rq]
-                        if rp < rq:
-                            parent[rq] = rp
-                        elif rq < rp:
-                            parent[rp] = rq
+        for s in range(5):  # its own cell and the 4 after it: each pair of cells once
+            di, dj = _FORWARD[s]
+            k = (cx[p] + 1 + di) * span + (cy[p] + 1 + dj)
+            if dense:
+                a = first[k]
+                end = first[k + 1]
+            else:
+                a = np.searchsorted(sk, k)
+                end = a
+                while end < n and sk[end] == k:
+                    end += 1
+            while a < end:
+                q = order[a]
+                a += 1
+                if s == 0 and q <= p:  # in its own cell, each pair once
+                    continue
+                dx = pts[p, 0] - pts[q, 0]
+                dy = pts[p, 1] - pts[q, 1]
+                if dx * dx + dy * dy <= L2:
+                    rp = p
+                    while parent[rp] != rp:
+                        rp = parent[rp]
+                    rq = q
+                    while parent[rq] != rq:
+                        rq = parent[rq]
+                    if rp < rq:
+                        parent[rq] = rp
+                    elif rq < rp:
+                        parent[rp] = rq
     labels = np.empty(n, dtype=np.int64)
     m = 0
     for p in range(n):  # a root is its component's lowest index: number them in order

@@ -27,7 +27,11 @@ map. :func:`_rewind` keeps those, forgets the rest, gives each forgotten cell
 that borders a kept one its tentative distance from them (as the search would
 have), and returns them for the queue. The moves out of a kept cell are all
 unchanged, so every cell a kept one reaches was touched by the search and is
-among those.
+among those. A cell of the queue whose tentative distance came from a kept
+cell keeps it (it was the least over its settled neighbours, so it is the least
+over the kept ones): only the queue's cells that came from forgotten ones are
+given a distance anew, not the whole queue (a 100 m seen map's heap holds
+thousands of cells, most of them along the kept part of the search).
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ import numpy as np
 from numba import njit
 
 from apf_mujoco.planning.binary_heap import grown
+from apf_mujoco.planning.focused_search import _to_box
 from apf_mujoco.planning.geodesic_grid import _cost_factor, _move_cost
 
 __all__ = ["reverse_moves"]
@@ -69,15 +74,24 @@ def _changed_cells(old, new):
 
 
 @njit(cache=True)
-def _change_radius(cells, was, new, dist, done, W, pad, h, gx, gy, slack):
+def _change_radius(cells, was, new, dist, done, W, pad, h, gx, gy, slack, frontier, box):
     """``m`` of the module docstring: the least lower bound of the distance to
     the goal ``(gx, gy)`` of the cells within 2 of a changed cell (``cells``,
     padded and flat in a grid ``W`` wide, their clearance ``was`` before and
     ``new`` now); ``inf`` when none changed. The straight distance to the goal
     is a lower bound less ``slack``: how much nearer the goal than their seed
     distance the seeds' centres are (0 but for rounding when it is their
-    distance)."""
+    distance). Where the change only lowered clearances (distances can only
+    grow), a settled cell's distance is one, and so is, for a cell the search
+    has not settled, ``frontier`` less the key's lower bound from the cell on
+    to ``box`` (:func:`~apf_mujoco.planning.focused_search._to_box`; no
+    ``box``, NaN: Dijkstra's order, 0): the first unsettled cell of its way is
+    in the queue at its distance, keyed at least ``frontier`` (the least key),
+    and the key's bound is consistent. In a maze, where the way is far longer
+    than the straight line, this keeps the search up to the robot instead of
+    up to the straight distance."""
     rows = new.shape[0] // W
+    keyed = box[0] == box[0]
     m = np.inf
     for k in range(cells.shape[0]):
         c = cells[k]
@@ -89,8 +103,11 @@ def _change_radius(cells, was, new, dist, done, W, pad, h, gx, gy, slack):
             for i in range(max(0, ci - 2), min(W, ci + 3)):
                 x = j * W + i
                 v = math.sqrt(((i - pad + 0.5) * h - gx) ** 2 + y * y) - slack
-                if done[x] and not freed and dist[x] > v:
-                    v = dist[x]
+                if not freed:
+                    if done[x]:
+                        v = max(v, dist[x])
+                    else:
+                        v = max(v, frontier - (_to_box(x, W, pad, h, box) if keyed else 0.0))
                 if v < m:
                     m = v
     return m
@@ -158,18 +175,21 @@ def _rewind(
     clr, margin, D0, cost, dist, nxt, done, mark, stamp, touched, m, seeds, seed_dist,
     delta, via1, via2, length, rev,
 ):  # fmt: skip
-    """Keep the settled cells of distance below ``m``; forget every other cell
-    of ``touched`` (those whose distance the search set); give each forgotten
-    one its tentative distance and next cell from its kept neighbours, and the
-    ``seeds`` theirs. Returns the cells whose distance is now set (kept and
-    tentative, each once; the tentative ones last) and the tentative ones: the
-    queue to go on from. ``mark`` is stamped with ``stamp`` (a fresh one) to
+    """Keep the settled cells of distance below ``m``, and the tentative ones
+    whose distance came from one of them (as :func:`_rewind_bands`); forget
+    every other cell of ``touched`` (those whose distance the search set); give
+    each forgotten one its tentative distance and next cell from its kept
+    neighbours, and the ``seeds`` theirs. Returns the cells whose distance is
+    now set (kept and tentative, each once; the tentative ones last) and the
+    tentative ones: the queue to go on from. ``mark`` is stamped with ``stamp`` (a fresh one) to
     count each cell once."""
     n = touched.shape[0]
     out = np.empty(n + seeds.shape[0], dtype=np.int64)
     reset = np.empty(n, dtype=np.int64)
+    queued = np.empty(n, dtype=np.int64)
     n_out = 0
     n_reset = 0
+    n_queued = 0
     for k in range(n):
         u = touched[k]
         if mark[u] == stamp:
@@ -178,9 +198,24 @@ def _rewind(
         if done[u] and dist[u] < m:
             out[n_out] = u
             n_out += 1
+        elif not done[u] and dist[u] < np.inf:  # tentative: sorted out once all are marked
+            queued[n_queued] = u
+            n_queued += 1
         else:
             dist[u] = np.inf
             done[u] = False
+            nxt[u] = -1
+            reset[n_reset] = u
+            n_reset += 1
+    n_kept = 0
+    for k in range(n_queued):  # kept where its distance came from a kept cell (or a seed)
+        u = queued[k]
+        p = nxt[u]
+        if p < 0 or (done[p] and dist[p] < m):
+            queued[n_kept] = u
+            n_kept += 1
+        else:
+            dist[u] = np.inf
             nxt[u] = -1
             reset[n_reset] = u
             n_reset += 1
@@ -188,8 +223,10 @@ def _rewind(
         reset[:n_reset], clr, margin, D0, cost, dist, nxt, done, seeds, seed_dist, delta,
         via1, via2, length, rev,
     )  # fmt: skip
-    out[n_out : n_out + len(front)] = front
-    return out[: n_out + len(front)].copy(), front
+    out[n_out : n_out + n_kept] = queued[:n_kept]
+    out[n_out + n_kept : n_out + n_kept + len(front)] = front
+    total = n_out + n_kept + len(front)
+    return out[:total].copy(), out[n_out:total].copy()
 
 
 @njit(cache=True)
@@ -202,8 +239,12 @@ def _rewind_bands(
     bands ``band_w`` wide), so only the bands from ``m`` on are read, and its
     tentative cells are those ``queued`` in its heap (each once, not settled).
     Forgets the settled cells of distance ``m`` or more and every tentative
-    one, then gives each its tentative distance from its kept neighbours, and
-    the seeds theirs. Returns the tentative cells: the heap to go on from."""
+    one whose distance came from one of them, then gives each its tentative
+    distance from its kept neighbours, and the seeds theirs. A tentative cell
+    whose distance came from a kept cell keeps it: it was the least over the
+    settled neighbours, so it is the least over the kept ones, and the move
+    from a kept cell is unchanged (the module docstring). Returns the
+    tentative cells (the heap to go on from) and how many cells were forgotten."""
     reset = np.empty(1024, dtype=np.int64)
     n_reset = 0
     b0 = int(m / band_w)
@@ -224,17 +265,28 @@ def _rewind_bands(
                 reset[n_reset] = c
                 n_reset += 1
             c = nc
+    kept = np.empty(queued.shape[0], dtype=np.int64)
+    n_kept = 0
     for k in range(queued.shape[0]):
         u = queued[k]
         if done[u] or mark[u] == stamp:
             continue
-        reset = grown(reset, n_reset)
         mark[u] = stamp
+        p = nxt[u]
+        if p < 0 or done[p]:  # its distance is from a kept cell (or its seed's): exact
+            kept[n_kept] = u
+            n_kept += 1
+            continue
+        reset = grown(reset, n_reset)
         dist[u] = np.inf
         nxt[u] = -1
         reset[n_reset] = u
         n_reset += 1
-    return _front(
+    front = _front(
         reset[:n_reset], clr, margin, D0, cost, dist, nxt, done, seeds, seed_dist, delta,
         via1, via2, length, rev,
     )  # fmt: skip
+    out = np.empty(n_kept + front.shape[0], dtype=np.int64)
+    out[:n_kept] = kept[:n_kept]
+    out[n_kept:] = front
+    return out, n_reset

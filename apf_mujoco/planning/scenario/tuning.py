@@ -120,8 +120,10 @@ class Tuning:
     seen_map_focus_cells: int = 100_000
     #: ... and there a way is searched for
     #: at most this many cells per control step (then on at the next step: some
-    #: 13 ms here, so that a step with a new way on it stays within 25 ms) ...
-    seen_map_step_cells: int = 30_000
+    #: 15-20 ms on the 2-core machine of the benchmarks at 0.75-1 us a cell, so
+    #: that a step with a new way on it stays within 25 ms, half the control
+    #: period) ...
+    seen_map_step_cells: int = 20_000
     #: ... and a goal the seen map cuts off for this long (s) is unreachable.
     unreachable_after_s: float = 3.0
 
