@@ -148,6 +148,40 @@ def test_a_change_far_from_the_goal_keeps_the_search_near_the_goal(focused):
     np.testing.assert_allclose(field.distances(ask), ref[ask], rtol=1e-12)
 
 
+@pytest.mark.parametrize("bounded", [True, False], ids=["queue-bound", "straight-only"])
+def test_a_change_beyond_the_search_keeps_what_the_queue_bounds(bounded, monkeypatch):
+    """The goal behind a long wall, the cell asked about on the far side (its way
+    goes round the wall: 1.5 x the straight distance); a wall appears just beyond
+    that cell, where the search has not been. No cell there is nearer the goal
+    than the queue's least key: the search is kept nearly whole. Bounded by the
+    straight distance alone (as before), half of it is forgotten. The distances
+    stay the reference's either way."""
+    n, h = 120, 0.1
+    free = np.ones((n, n), dtype=bool)
+    free[5:115, 20] = False
+    goal_cell, ask = 60 * n + 5, np.array([60 * n + 110])
+    field, _, _ = _field(free, np.ones((n, n)), goal_cell, h, False)
+    if not bounded:
+        monkeypatch.setattr(field, "_frontier", lambda: (-np.inf, np.full(4, np.nan)))
+    field.settle(ask)
+    every = np.arange(n * n)
+    before = int(np.isfinite(field.distances(every)).sum())
+    free[40:52, 112] = False
+    _, (padded, seeds, seed_dist), eff = _field(free, np.ones((n, n)), goal_cell, h, False)
+    field.rebase(padded, seeds, seed_dist)
+    kept = int(np.isfinite(field.distances(every)).sum())
+    if bounded:
+        assert kept >= 0.9 * before, (kept, before)
+    else:
+        assert kept <= 0.6 * before, (kept, before)
+    field.settle(ask)
+    _exact(
+        field,
+        _reference_dijkstra(free, eff, seeds, seed_dist, h),
+        every[np.isfinite(field.distances(every))],
+    )
+
+
 def test_a_change_at_the_goal_starts_the_search_over():
     """A wall next to the goal changes the cells that see it: nothing is kept."""
     n, h = 40, 0.1
