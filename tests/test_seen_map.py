@@ -204,16 +204,14 @@ def _cells(pts: np.ndarray, cell: float = 0.1) -> list[tuple[int, int]]:
 
 def test_a_wall_seen_again_leaves_the_memory_as_it_was():
     """Rescanned from nearby poses (the same cells hit at other points of them),
-    every cell remembered from a hit keeps its point to the bit, so the seen map changes only
+    every remembered cell keeps its point to the bit, so the seen map changes only
     where something new is seen; with the point replaced at every hit, as
     before, nearly all of them moved."""
     wall = Box((5.0, 5.0), (8.0, 0.2))
     mem = ObstacleMemory(evidence=True)
-    first = simulate_scan((5.0, 3.6), [wall], 3.0, 72)
-    mem.update(first)
-    hit = set(_cells(first.points[first.hit]))  # (filled-in points may give way to hits)
-    before = {c: tuple(p) for c, p in zip(_cells(mem.points), mem.points, strict=True) if c in hit}
-    assert len(before) > 20
+    mem.update(simulate_scan((5.0, 3.6), [wall], 3.0, 72))
+    before = dict(zip(_cells(mem.points), map(tuple, mem.points), strict=True))
+    assert len(before) > 30
     hits_elsewhere = 0
     for dx in (0.013, 0.031, -0.027, 0.046):
         scan = simulate_scan((5.0 + dx, 3.6 + dx / 3), [wall], 3.0, 72)
@@ -227,26 +225,22 @@ def test_a_wall_seen_again_leaves_the_memory_as_it_was():
     assert all(after[c] == p for c, p in before.items())
 
 
-def test_a_hit_replaces_a_filled_in_point():
-    """A wall seen from afar is filled in between its rays; driving up to it, the
-    rays hit cells that hold filled-in points: each cell ever hit holds a hit
-    point of its own, and filled-in points are left only where no ray hit."""
-    wall = Box((5.0, 7.0), (8.0, 0.2))
+def test_the_memory_groups_kept_step_to_step_are_those_made_anew():
+    """Driving through boxes and posts, some moving (so points are added,
+    replaced and forgotten): after every scan the groups the memory keeps from
+    step to step are those of all its points grouped anew (to the label), and
+    most steps only add points, so the kept union-find is used."""
+    rng = np.random.default_rng(5)
     mem = ObstacleMemory(evidence=True)
-    hits_by_cell: dict[tuple[int, int], set] = {}
-    replaced = 0
-    for y in np.linspace(4.3, 6.0, 12):
-        scan = simulate_scan((5.0, y), [wall], 3.0, 72)
-        hits = scan.points[scan.hit]
-        known = set(_cells(mem.points))
-        for c, p in zip(_cells(hits), hits, strict=True):
-            replaced += c in known and c not in hits_by_cell
-            hits_by_cell.setdefault(c, set()).add(tuple(p))
-        mem.update(scan)
-    assert replaced > 5  # cells filled in first, hit later
-    for c, p in zip(_cells(mem.points), mem.points, strict=True):
-        if c in hits_by_cell:
-            assert tuple(p) in hits_by_cell[c]
+    shapes = [Box(tuple(rng.uniform(1, 11, 2)), tuple(rng.uniform(0.2, 1.5, 2))) for _ in range(8)]
+    kept_steps = 0
+    for t, x in enumerate(np.linspace(0.5, 11.5, 60)):
+        here = (x, 6.0 + 2.0 * math.sin(x))
+        mover = Box((6.0, 1.0 + 0.15 * t), (0.6, 0.6))
+        kept_steps += mem._parent is not None
+        mem.update(simulate_scan(here, [*shapes, mover], 3.0, 72, yaw=0.01 * t))
+        assert np.array_equal(mem.groups(), _grid_components(mem.points, 0.3))
+    assert kept_steps > 30
 
 
 def test_a_moved_obstacle_is_forgotten():

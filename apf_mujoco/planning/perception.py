@@ -262,6 +262,9 @@ PASSES_TO_FORGET = 2
 FILL_GAP = 0.6
 
 
+#: Points of one obstacle: linked within this distance (m), :meth:`ObstacleMemory.groups`.
+GROUP_LINK = 0.3
+
 #: ``ObstacleMemory(evidence=True)``: a ray within this angle (degrees) of the
 #: wall through a remembered point grazes that wall, and does not forget the point.
 GRAZING_DEG = 25.0
@@ -310,10 +313,12 @@ class ObstacleMemory:
     in between; and the wall between neighbouring hits of one obstacle run is
     remembered too (:func:`filled_gaps`, up to :data:`FILL_GAP` m), so that a wall
     seen from afar does not show the gaps between its rays as doors. A cell keeps
-    the point it was first given (a hit replaces a filled-in one): a wall seen
-    again leaves the memory as it was, so the map seen so far -- and the search
-    on it (:mod:`apf_mujoco.planning.search_update`) -- changes only where
-    something new is seen, not at every wall in view at every step.
+    the point it was first given: a wall seen again leaves the memory as it
+    was, so the map seen so far -- and the search on it
+    (:mod:`apf_mujoco.planning.search_update`) and the point groups
+    (:meth:`groups`) -- change only where something new is seen, not at every
+    wall in view at every step. (A filled-in point on a flat face is on it; one
+    across a corner is forgotten by the rays that pass it.)
     """
 
     def __init__(self, cell: float = 0.1, *, evidence: bool = False) -> None:
@@ -325,7 +330,8 @@ class ObstacleMemory:
         self._keys = np.zeros(0, dtype=np.int64)
         self._xy = np.zeros((0, 2))
         self._count = np.zeros(0, dtype=np.int64)
-        self._filled = np.zeros(0, dtype=bool)  # the point is a filled-in one, not a hit
+        # the union-find of the points linked at GROUP_LINK (None: to be made anew)
+        self._parent: np.ndarray | None = np.zeros(0, dtype=np.int64)
 
     def __len__(self) -> int:
         return len(self._keys) if self.evidence else len(self._cells)
@@ -423,33 +429,26 @@ class ObstacleMemory:
                 alive = self._count > 0
                 if not alive.all():
                     self._keys, self._xy = self._keys[alive], self._xy[alive]
-                    self._count, self._filled = self._count[alive], self._filled[alive]
+                    self._count = self._count[alive]
+                    self._parent = None  # a link may be gone
         if keep is not None:  # remember only the hits of the rays kept
             d = np.where(np.asarray(keep, dtype=bool), scan.distances, np.inf)
             scan = Scan(scan.origin, scan.directions, d, scan.max_range)
         new = scan.points[scan.hit]
-        filled = np.zeros(len(new), dtype=bool)
         fill = filled_gaps(scan, self.cell, FILL_GAP)
         if len(fill):  # hits last: in a cell with both, the hit is kept
             new = np.vstack([fill, new])
-            filled = np.concatenate([np.ones(len(fill), dtype=bool), filled])
         if len(new) == 0:
             return
         keys = self._cell_keys(new)
         # one point per cell: the last of this scan's
         last = len(keys) - 1 - np.unique(keys[::-1], return_index=True)[1]
-        keys, new, filled = keys[last], new[last], filled[last]
+        keys, new = keys[last], new[last]
         at = np.searchsorted(self._keys, keys)
         old = np.zeros(len(keys), dtype=bool)
         if len(self._keys):
             old = (at < len(self._keys)) & (self._keys[np.minimum(at, len(self._keys) - 1)] == keys)
-        o = at[old]
-        # a cell keeps its point (a wall seen again stays where it was: the seen
-        # map changes only where something new is seen), unless a hit comes
-        # where a filled-in point was
-        better = self._filled[o] & ~filled[old]
-        self._xy[o[better]] = new[old][better]
-        self._filled[o[better]] = False
+        o = at[old]  # a cell keeps its point: a wall seen again stays where it was
         self._count[o] = np.minimum(self._count[o] + 1, PASSES_TO_FORGET)
         fresh = ~old
         if fresh.any():
@@ -457,7 +456,25 @@ class ObstacleMemory:
             self._keys = np.insert(self._keys, ins, keys[fresh])
             self._xy = np.insert(self._xy, ins, new[fresh], axis=0)
             self._count = np.insert(self._count, ins, PASSES_TO_FORGET)
-            self._filled = np.insert(self._filled, ins, filled[fresh])
+            self._join_inserted(ins)
+
+    def _join_inserted(self, ins: np.ndarray) -> None:
+        """The union-find moved on to the points inserted before the old indices
+        ``ins`` (ascending, as :func:`numpy.insert` takes them): the old points
+        renumbered (their order kept, so a root stays its tree's lowest index),
+        each new one joined to the points within :data:`GROUP_LINK` of it. Only
+        points added: the components are those of all the points made anew."""
+        if self._parent is None:
+            return
+        n_old = len(self._parent)
+        moved = np.arange(n_old) + np.searchsorted(ins, np.arange(n_old), side="right")
+        new = ins + np.arange(len(ins))
+        parent = np.empty(len(self._keys), dtype=np.int64)
+        parent[moved] = moved[self._parent]
+        parent[new] = new
+        reach = int(GROUP_LINK / self.cell) + 2
+        _join_new_points(self._keys, self._xy, parent, new, GROUP_LINK, reach, _KEY_SPAN)
+        self._parent = parent
 
     def _cell_keys(self, xy: np.ndarray) -> np.ndarray:
         """One integer per memory cell (row-major; worlds up to 1e7 cells a side)."""
@@ -465,7 +482,7 @@ class ObstacleMemory:
         j = np.floor(xy[:, 1] / self.cell).astype(np.int64)
         return (i + _KEY_OFFSET) * _KEY_SPAN + (j + _KEY_OFFSET)
 
-    def groups(self, link: float = 0.3) -> np.ndarray:
+    def groups(self, link: float = GROUP_LINK) -> np.ndarray:
         """Obstacle id per remembered point: connected components at distance ``link``.
 
         Two points are linked when ``dx*dx + dy*dy <= link*link``; components are
@@ -478,6 +495,10 @@ class ObstacleMemory:
         if not link > 0:
             i, j = _linked_pairs(pts, link)
             return _component_labels(len(pts), i, j)
+        if self.evidence and link == GROUP_LINK:  # kept step to step, points added
+            if self._parent is None:
+                self._parent = _grid_parents(pts, float(link))
+            return _root_labels(self._parent)
         return _grid_components(pts, float(link))
 
 
@@ -493,7 +514,49 @@ def _grid_components(pts, link):
     :func:`_linked_pairs` and :func:`_component_labels` give (their reference),
     with a hash of ``link``-wide cells (a point's links are in the 3 x 3 cells
     round its own: each pair of cells is looked at once, from the first) and a
-    union-find whose roots are the lowest indices."""
+    union-find whose roots are the lowest indices (:func:`_grid_parents`)."""
+    return _root_labels(_grid_parents(pts, link))
+
+
+@njit(cache=True, inline="always")
+def _join(parent, p, q):
+    """Union of the trees of ``p`` and ``q``: the higher root under the lower."""
+    rp = p
+    while parent[rp] != rp:
+        rp = parent[rp]
+    rq = q
+    while parent[rq] != rq:
+        rq = parent[rq]
+    if rp < rq:
+        parent[rq] = rp
+    elif rq < rp:
+        parent[rp] = rq
+
+
+@njit(cache=True)
+def _root_labels(parent):
+    """Point each node of the union-find ``parent`` (roots: the lowest index of
+    their tree) at its root, in place, and number the trees in the order of
+    their roots."""
+    n = parent.shape[0]
+    labels = np.empty(n, dtype=np.int64)
+    m = 0
+    for p in range(n):  # a root is its component's lowest index: number them in order
+        r = p
+        while parent[r] != r:
+            r = parent[r]
+        parent[p] = r
+        if r == p:
+            labels[p] = m
+            m += 1
+        else:
+            labels[p] = labels[r]
+    return labels
+
+
+@njit(cache=True)
+def _grid_parents(pts, link):
+    """The union-find of :func:`_grid_components` (roots: lowest indices)."""
     n = pts.shape[0]
     cx = np.empty(n, dtype=np.int64)
     cy = np.empty(n, dtype=np.int64)
@@ -535,29 +598,30 @@ def _grid_components(pts, link):
                 dx = pts[p, 0] - pts[q, 0]
                 dy = pts[p, 1] - pts[q, 1]
                 if dx * dx + dy * dy <= L2:
-                    rp = p
-                    while parent[rp] != rp:
-                        rp = parent[rp]
-                    rq = q
-                    while parent[rq] != rq:
-                        rq = parent[rq]
-                    if rp < rq:
-                        parent[rq] = rp
-                    elif rq < rp:
-                        parent[rp] = rq
-    labels = np.empty(n, dtype=np.int64)
-    m = 0
-    for p in range(n):  # a root is its component's lowest index: number them in order
-        r = p
-        while parent[r] != r:
-            r = parent[r]
-        parent[p] = r
-        if r == p:
-            labels[p] = m
-            m += 1
-        else:
-            labels[p] = labels[r]
-    return labels
+                    _join(parent, p, q)
+    return parent
+
+
+@njit(cache=True)
+def _join_new_points(keys, xy, parent, new, link, reach, span):
+    """Join each point ``new[k]`` of a memory (cell ``keys`` ascending, points
+    ``xy``) to every point within ``link`` of it in ``parent``: those lie in
+    the cells ``reach`` columns and rows round its own, one range of keys per
+    column (``span``: the key step from one column to the next)."""
+    L2 = link * link
+    for k in range(new.shape[0]):
+        p = new[k]
+        key = keys[p]
+        for di in range(-reach, reach + 1):
+            lo = key + di * span - reach
+            a = np.searchsorted(keys, lo)
+            while a < keys.shape[0] and keys[a] <= lo + 2 * reach:
+                if a != p:
+                    dx = xy[p, 0] - xy[a, 0]
+                    dy = xy[p, 1] - xy[a, 1]
+                    if dx * dx + dy * dy <= L2:
+                        _join(parent, p, a)
+                a += 1
 
 
 def _linked_pairs(pts: np.ndarray, link: float) -> tuple[np.ndarray, np.ndarray]:
