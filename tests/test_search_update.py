@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from test_geodesic import _D0, _reference_dijkstra
 
-from apf_mujoco.planning import geodesic
+from apf_mujoco.planning import geodesic, geodesic_field
 from apf_mujoco.planning.geodesic_grid import _PAD, _near_cells, clearance_grid
 from apf_mujoco.planning.geodesic_way import uses_focused_search
 from apf_mujoco.planning.geometry import polyline_length
@@ -180,6 +180,28 @@ def test_a_change_beyond_the_search_keeps_what_the_queue_bounds(bounded, monkeyp
         _reference_dijkstra(free, eff, seeds, seed_dist, h),
         every[np.isfinite(field.distances(every))],
     )
+
+
+def test_a_moved_a_star_search_that_would_forget_too_much_starts_over(monkeypatch):
+    """A* order, the wall of the test above: a move that would forget more
+    settled cells than ``REWIND_MAX_CELLS`` clears the search instead (nothing
+    settled is left), and asked again it gives the reference's distance."""
+    monkeypatch.setattr(geodesic_field, "REWIND_MAX_CELLS", 10)
+    n, h = 120, 0.1
+    free = np.ones((n, n), dtype=bool)
+    free[5:115, 20] = False
+    goal_cell, ask = 60 * n + 5, np.array([60 * n + 110])
+    field, _, _ = _field(free, np.ones((n, n)), goal_cell, h, True)
+    field.settle(ask)
+    every = np.arange(n * n)
+    assert np.isfinite(field.distances(every)).sum() > 1000
+    free[50:70, 100] = False
+    _, (padded, seeds, seed_dist), eff = _field(free, np.ones((n, n)), goal_cell, h, True)
+    field.rebase(padded, seeds, seed_dist)
+    assert not np.isfinite(field.distances(every)).any()
+    field.settle(ask)
+    ref = _reference_dijkstra(free, eff, seeds, seed_dist, h)
+    np.testing.assert_allclose(field.distances(ask), ref[ask], rtol=1e-12)
 
 
 def test_a_change_at_the_goal_starts_the_search_over():

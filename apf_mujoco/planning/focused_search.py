@@ -76,7 +76,8 @@ def _focused_search(
     budget; negative: none). ``state`` holds [heap entries, cells touched];
     ``touched`` lists every cell whose distance was set, once (``listed``).
     Each settled cell joins the list of its distance band
-    (``band_head[int(dist / band_w)]``, linked by ``band_next``: what
+    (``band_head[0, int(dist / band_w)]``, linked by ``band_next``, and
+    counted in ``band_head[1]``: what
     :func:`~apf_mujoco.planning.search_update._rewind_bands` reads). Returns the
     heap, ``touched`` and ``band_head`` (grown if needed) and how many cells it
     settled."""
@@ -90,12 +91,14 @@ def _focused_search(
             continue
         settled, left, d, fc = _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left)
         b = int(d / band_w)
-        if b >= band_head.shape[0]:
-            more = np.full(2 * b + 2, -1, dtype=np.int64)
-            more[: band_head.shape[0]] = band_head
+        if b >= band_head.shape[1]:
+            more = np.full((2, 2 * b + 2), -1, dtype=np.int64)
+            more[1] = 0
+            more[:, : band_head.shape[1]] = band_head
             band_head = more
-        band_next[c] = band_head[b]
-        band_head[b] = c
+        band_next[c] = band_head[0, b]
+        band_head[0, b] = c
+        band_head[1, b] += 1
         for mv in range(delta.shape[0]):
             cc = c + delta[mv]
             if done[cc]:

@@ -35,6 +35,14 @@ from apf_mujoco.planning.world import WorldView
 if TYPE_CHECKING:
     from apf_mujoco.planning.seen_grid import SeenGrid
 
+#: A moved A*-order search that would forget more settled cells than this
+#: starts over instead: forgetting costs some 0.1-0.2 us a cell (each is given
+#: a distance anew from its kept neighbours), so it would bound no step (a
+#: 100 m dense grid, searched through for a way it does not have, forgot a
+#: million cells in 0.1 s); clearing them costs a few ns each, and the new
+#: search goes on under the per-step budget.
+REWIND_MAX_CELLS = 50_000
+
 #: Width (m) of the distance bands of an A*-order search's settled cells.
 _BAND = 1.0
 
@@ -159,7 +167,8 @@ class GeodesicField:
         self._settled = 0
         if self.focused:
             self._box = np.full(4, np.nan)  # keyed for the first targets asked about
-            self._band_head = np.full(64, -1, dtype=np.int64)
+            self._band_head = np.full((2, 64), -1, dtype=np.int64)  # lists, counts
+            self._band_head[1] = 0
             cap = max(1024, 8 * len(p))
             self._hk = np.zeros(cap)
             self._hv = np.zeros(cap, dtype=np.int64)
@@ -234,6 +243,10 @@ class GeodesicField:
         delta, via1, via2, length = self._tables
         s.stamp += 1
         if self.focused:  # the settled cells by distance band: only those past m are read
+            if int(self._band_head[1, max(int(m / _BAND), 0) :].sum()) > REWIND_MAX_CELLS:
+                self.rewound = 0
+                self._reset()  # clearing is cheaper than forgetting cell by cell
+                return
             front, self.rewound = _rewind_bands(
                 self._clr_flat, self.margin, self._D0, self._cost, s.dist, s.nxt, s.done,
                 s.mark, s.stamp, self._band_head, s.band_next, _BAND, self._hv[: self._state[0]],

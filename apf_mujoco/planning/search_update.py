@@ -235,8 +235,9 @@ def _rewind_bands(
     queued, m, seeds, seed_dist, delta, via1, via2, length, rev,
 ):  # fmt: skip
     """:func:`_rewind` of a search in A*'s order, in time for what it forgets:
-    its settled cells are listed by distance band (``band_head``, ``band_next``;
-    bands ``band_w`` wide), so only the bands from ``m`` on are read, and its
+    its settled cells are listed by distance band (``band_head[0]``,
+    ``band_next``; ``band_head[1]`` counts them; bands ``band_w`` wide), so
+    only the bands from ``m`` on are read, and its
     tentative cells are those ``queued`` in its heap (each once, not settled).
     Forgets the settled cells of distance ``m`` or more and every tentative
     one whose distance came from one of them, then gives each its tentative
@@ -248,14 +249,16 @@ def _rewind_bands(
     reset = np.empty(1024, dtype=np.int64)
     n_reset = 0
     b0 = int(m / band_w)
-    for b in range(max(b0, 0), band_head.shape[0]):
-        c = band_head[b]
-        band_head[b] = -1
+    for b in range(max(b0, 0), band_head.shape[1]):
+        c = band_head[0, b]
+        band_head[0, b] = -1
+        band_head[1, b] = 0
         while c >= 0:
             nc = band_next[c]
             if done[c] and dist[c] < m:  # band b0 holds some that stay
-                band_next[c] = band_head[b]
-                band_head[b] = c
+                band_next[c] = band_head[0, b]
+                band_head[0, b] = c
+                band_head[1, b] += 1
             else:
                 reset = grown(reset, n_reset)
                 mark[c] = stamp
