@@ -220,12 +220,19 @@ def _new_seen_field(
     h, _, _ = _grid_shape(view, tuning)
     D0 = preferred_clearance(params, tuning)
     margin = max(tuning.min_wall_offset, 0.0)
-    clr, seeds, seed_d = _seeds(view, g, h, D0, margin)
+    k = view.kernel
+    size = (k.width, k.height)
+    # the map's static grid (prepared once) patched where the points are: the
+    # grid built anew, to the bit, without computing every cell of the map
+    static = static_clearances(k.boxes, k.circles, size, k.radius, h, D0, _PAD)
+    grid = SeenGrid(static, np.zeros((0, 2)), k.boxes, k.circles, size, k.radius, h, D0, _PAD)
+    grid.patch(k.points)
+    clr = grid.clr
+    seeds, seed_d = _near_cells(
+        float(g[0]), float(g[1]), 2.5 * h + D0, clr, _PAD, margin, h, k, 0.0
+    )
     if not len(seeds):
         return None
-    k = view.kernel
-    grid = SeenGrid(clr, k.points, k.boxes, k.circles, (k.width, k.height), k.radius, h,
-                    D0, _PAD)  # fmt: skip
     field = GeodesicField(
         g, h, margin, D0, tuning.clearance_cost, grid.clr, seeds, seed_d, None,
         _pool(clr.size), focused=uses_focused_search(view, tuning),

@@ -14,16 +14,21 @@ to the distance the change cannot reach, and going on from there.
 **Which cells keep their distance.** A move's cost, and whether it is free,
 depend on its two cells and the two it passes through
 (:mod:`apf_mujoco.planning.geodesic_grid`), all within 2 cells (Chebyshev) of
-the move's first cell. Let ``m`` (:func:`_change_radius`) be the least, over
-every cell ``x`` within 2 cells of a cell whose clearance changed, of a lower
-bound of its distance on both maps: its settled distance where the change
-only lowered clearances (distances can only grow there), else the straight
-distance from ``x`` to the goal (a move costs at least its length,
-and a seed's distance is its straight distance to the goal). A settled
-cell of distance below ``m`` keeps its way (no cell of it is near the change)
-and no new way can be shorter (it would pass near the change, where every
-distance is at least ``m``): its distance and next cell are exact on the new
-map. :func:`_rewind` keeps those, forgets the rest, gives each forgotten cell
+the move's first cell. Let ``C`` be the cells within 2 of a cell whose
+clearance changed, and ``m`` (:func:`_change_radius`) the least, over ``C``,
+of a lower bound of a cell's distance on the old map: its settled distance,
+else the queue's least key less the key's bound on to the targets (the first
+unsettled cell of its way is in the queue), and at least its straight
+distance to the goal (a move costs at least its length, and a seed's
+distance is its straight distance to the goal). A settled cell of distance
+below ``m`` keeps its way (a cell of it in ``C`` would be nearer the goal than
+``m``), and no new way can be shorter: it would enter ``C`` (a way that keeps
+out of ``C`` moves only as on the old map), and up to the first cell ``y`` of
+``C`` it enters, it moves as on the old map (each move's cells are within 2
+of its first cell, which is not in ``C``), so that part alone costs at least
+``y``'s old distance, at least ``m``. So its distance and next cell are exact
+on the new map, whether the change raised clearances or lowered them.
+:func:`_rewind` keeps those, forgets the rest, gives each forgotten cell
 that borders a kept one its tentative distance from them (as the search would
 have), and returns them for the queue. The moves out of a kept cell are all
 unchanged, so every cell a kept one reaches was touched by the search and is
@@ -81,21 +86,20 @@ def _change_radius(cells, was, new, dist, done, W, pad, h, gx, gy, slack, fronti
     ``new`` now); ``inf`` when none changed. The straight distance to the goal
     is a lower bound less ``slack``: how much nearer the goal than their seed
     distance the seeds' centres are (0 but for rounding when it is their
-    distance). Where the change only lowered clearances (distances can only
-    grow), a settled cell's distance is one, and so is, for a cell the search
-    has not settled, ``frontier`` less the key's lower bound from the cell on
-    to ``box`` (:func:`~apf_mujoco.planning.focused_search._to_box`; no
-    ``box``, NaN: Dijkstra's order, 0): the first unsettled cell of its way is
-    in the queue at its distance, keyed at least ``frontier`` (the least key),
-    and the key's bound is consistent. In a maze, where the way is far longer
-    than the straight line, this keeps the search up to the robot instead of
-    up to the straight distance."""
+    distance). A settled cell's distance is one (on the old map: the module
+    docstring), and so is, for a cell the search has not settled, ``frontier``
+    less the key's lower bound from the cell on to ``box``
+    (:func:`~apf_mujoco.planning.focused_search._to_box`; no ``box``, NaN:
+    Dijkstra's order, 0): the first unsettled cell of its way is in the queue
+    at its distance, keyed at least ``frontier`` (the least key), and the key's
+    bound is consistent. In a maze, where the way is far longer than the
+    straight line, this keeps the search up to the robot instead of up to the
+    straight distance."""
     rows = new.shape[0] // W
     keyed = box[0] == box[0]
     m = np.inf
     for k in range(cells.shape[0]):
         c = cells[k]
-        freed = new[c] > was[k]
         cj = c // W
         ci = c % W
         for j in range(max(0, cj - 2), min(rows, cj + 3)):
@@ -103,11 +107,10 @@ def _change_radius(cells, was, new, dist, done, W, pad, h, gx, gy, slack, fronti
             for i in range(max(0, ci - 2), min(W, ci + 3)):
                 x = j * W + i
                 v = math.sqrt(((i - pad + 0.5) * h - gx) ** 2 + y * y) - slack
-                if not freed:
-                    if done[x]:
-                        v = max(v, dist[x])
-                    else:
-                        v = max(v, frontier - (_to_box(x, W, pad, h, box) if keyed else 0.0))
+                if done[x]:
+                    v = max(v, dist[x])
+                else:
+                    v = max(v, frontier - (_to_box(x, W, pad, h, box) if keyed else 0.0))
                 if v < m:
                     m = v
     return m
