@@ -20,6 +20,7 @@ import pytest
 
 from apf_mujoco.bench.families import family_scenario
 from apf_mujoco.planning import moving_obstacles as mo
+from apf_mujoco.planning import replanning
 from apf_mujoco.planning.perception import simulate_scan
 from apf_mujoco.planning.scenario import Box, Cylinder, Tuning, scenario_from_dict
 from apf_mujoco.planning.world import WorldView
@@ -265,15 +266,39 @@ def test_prediction_is_what_keeps_the_robot_off_a_crossing_cylinder(
     assert off.collided and any("moving_obstacle" in g for pair in off.contacts for g in pair)
 
 
-def test_giving_way_is_what_keeps_the_robot_off_a_cylinder_that_comes_at_it():
-    """An unknown forest where a patrolling cylinder comes at the robot faster than
-    the planner's way round its sweep takes it off: the velocity commands must
-    hold the approach *relative* to the cylinder (``moving_clearance``). (The
-    rooms and forest worlds this test drove before the wedge test of the moving
-    hits keep off without it now: the cylinder is seen moving earlier.)"""
-    scn = family_scenario("forest", size=20.0, seed=0, n_cases=2, knowledge="unknown", movers=2)
-    c = scn.cases[1]
-    on = run_episode(scn, c)
-    assert on.success and not on.collided and on.contacts == [], on.reason
-    off = run_episode(dataclasses.replace(scn, tuning=Tuning(without={"moving_clearance"})), c)
+def test_giving_way_is_what_keeps_the_robot_off_a_cylinder_that_comes_at_it(monkeypatch):
+    """In MuJoCo, a cylinder coming head-on at 0.8 m/s down the robot's line, and
+    a planner whose every way is the straight line to the goal (patched in: the
+    generated worlds' planner now gets out of the way in time without this
+    mechanism): the velocity commands must hold the approach *relative* to the
+    cylinder (``moving_clearance``), backing off ahead of it, to the filter's
+    gap; without, the robot drives into it."""
+    scn = scenario_from_dict({
+        "format": 1, "name": "head-on", "world": {"size": [14.0, 6.0]},
+        "robot": {"radius": 0.2}, "sensing": {"range": 3.0, "rays": 72},
+        "obstacles": [],
+        "moving_obstacles": [{
+            "type": "cylinder", "radius": 0.3, "path": [[13.5, 3.0], [4.0, 3.0]],
+            "speed": 0.8, "loop": True,
+        }],
+        "cases": [{
+            "name": "c", "start": [1.0, 3.0], "goal": [9.0, 3.0], "knowledge": "unknown",
+            "time_limit": 14.0,
+        }],
+    })  # fmt: skip
+    update = replanning.Replanner.update
+
+    def straight(self, t, q, target, scan=None):
+        res = update(self, t, q, target, scan)
+        if res.ends_episode:
+            return res
+        return dataclasses.replace(res, path=np.array([np.asarray(q, float), target]))
+
+    monkeypatch.setattr(replanning.Replanner, "update", straight)
+    on = run_episode(scn, scn.cases[0])
+    assert not on.collided and on.contacts == [] and on.reason == "timeout", on.reason
+    assert on.path_length > 8.0  # it drove up to the cylinder and back off before it
+    off = run_episode(
+        dataclasses.replace(scn, tuning=Tuning(without={"moving_clearance"})), scn.cases[0]
+    )
     assert off.collided and any("moving_obstacle" in g for pair in off.contacts for g in pair)
