@@ -198,19 +198,18 @@ class GeodesicField:
         changed (the change is at the goal) starts over."""
         if clearance.shape != self._clr.shape:
             raise ValueError(f"rebase: a grid of shape {clearance.shape}, not {self._clr.shape}")
-        cells, was = _changed_cells(self._clr_flat, clearance.ravel())
-        self.rebase_cells(clearance, cells, was, seeds, seed_dist)
+        cells, _ = _changed_cells(self._clr_flat, clearance.ravel())
+        self.rebase_cells(clearance, cells, seeds, seed_dist)
 
     def rebase_cells(
         self,
         clearance: np.ndarray,
         cells: np.ndarray,
-        was: np.ndarray,
         seeds: np.ndarray,
         seed_dist: np.ndarray,
     ) -> None:
-        """:meth:`rebase` when the changed ``cells`` (padded, flat) and their
-        clearances before (``was``) are known; ``clearance`` may be this search's
+        """:meth:`rebase` when the changed ``cells`` (padded, flat) are known
+        (raised or lowered clearances alike); ``clearance`` may be this search's
         own grid, changed in place."""
         if self.corridor is not None:
             raise ValueError("rebase: a search kept to a corridor (known maps) has no changed map")
@@ -234,9 +233,8 @@ class GeodesicField:
         slack = max(0.0, float(off.max(initial=0.0))) + 1e-9
         frontier, box = self._frontier()
         m = _change_radius(
-            np.asarray(cells, dtype=np.int64), np.asarray(was, dtype=np.float64),
-            self._clr_flat, s.dist, s.done, self._W, _PAD, self.h,
-            float(self.goal[0]), float(self.goal[1]), slack, frontier, box,
+            np.asarray(cells, dtype=np.int64), self._clr_flat, s.dist, s.done, self._W,
+            _PAD, self.h, float(self.goal[0]), float(self.goal[1]), slack, frontier, box,
         )  # fmt: skip
         if m == math.inf:
             return

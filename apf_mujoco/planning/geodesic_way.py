@@ -134,14 +134,23 @@ def geodesic_field(
     return field
 
 
+def _goal_reach(h: float, D0: float) -> float:
+    """How far (m) from the goal the cells that see it are looked for."""
+    return 2.5 * h + D0
+
+
+def _goal_cells(world: WorldView, clr: np.ndarray, g: np.ndarray, h: float, D0: float,
+                margin: float):  # fmt: skip
+    """The free cells of the grid ``clr`` that see the goal ``g``, and their distances."""
+    return _near_cells(
+        float(g[0]), float(g[1]), _goal_reach(h, D0), clr, _PAD, margin, h, world.kernel, 0.0
+    )
+
+
 def _seeds(world: WorldView, g: np.ndarray, h: float, D0: float, margin: float):
     """The grid's clearances, and the free cells that see the goal ``g`` and their distances."""
     clr = clearance_grid(world, h, D0)
-    reach = 2.5 * h + D0
-    seeds, seed_d = _near_cells(
-        float(g[0]), float(g[1]), reach, clr, _PAD, margin, h, world.kernel, 0.0
-    )
-    return clr, seeds, seed_d
+    return clr, *_goal_cells(world, clr, g, h, D0, margin)
 
 
 def _new_field(
@@ -194,19 +203,17 @@ def field_on(
     if not same:
         return _new_seen_field(view, g, params, tuning)
     assert field is not None and isinstance(grid, SeenGrid)
-    cells, was = grid.patch(k.points)
-    reach = 2.5 * h + D0
+    cells, _ = grid.patch(k.points)
     # the cells that see the goal: as before where no point changed near it (what
     # sets the clearances of the cells within reach, and of the segments to them)
-    if grid.unchanged_near(float(g[0]), float(g[1]), reach + D0 + k.radius + h):
+    near = _goal_reach(h, D0) + D0 + k.radius + h
+    if grid.unchanged_near(float(g[0]), float(g[1]), near):
         seeds, seed_d = field.seeds
     else:
-        seeds, seed_d = _near_cells(
-            float(g[0]), float(g[1]), reach, grid.clr, _PAD, margin, h, k, 0.0
-        )
+        seeds, seed_d = _goal_cells(view, grid.clr, g, h, D0, margin)
     if not len(seeds):
         return None
-    field.rebase_cells(grid.clr, cells, was, seeds, seed_d)
+    field.rebase_cells(grid.clr, cells, seeds, seed_d)
     return field
 
 
@@ -228,9 +235,7 @@ def _new_seen_field(
     grid = SeenGrid(static, np.zeros((0, 2)), k.boxes, k.circles, size, k.radius, h, D0, _PAD)
     grid.patch(k.points)
     clr = grid.clr
-    seeds, seed_d = _near_cells(
-        float(g[0]), float(g[1]), 2.5 * h + D0, clr, _PAD, margin, h, k, 0.0
-    )
+    seeds, seed_d = _goal_cells(view, clr, g, h, D0, margin)
     if not len(seeds):
         return None
     field = GeodesicField(

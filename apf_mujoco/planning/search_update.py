@@ -79,13 +79,13 @@ def _changed_cells(old, new):
 
 
 @njit(cache=True)
-def _change_radius(cells, was, new, dist, done, W, pad, h, gx, gy, slack, frontier, box):
+def _change_radius(cells, new, dist, done, W, pad, h, gx, gy, slack, frontier, box):
     """``m`` of the module docstring: the least lower bound of the distance to
     the goal ``(gx, gy)`` of the cells within 2 of a changed cell (``cells``,
-    padded and flat in a grid ``W`` wide, their clearance ``was`` before and
-    ``new`` now); ``inf`` when none changed. The straight distance to the goal
-    is a lower bound less ``slack``: how much nearer the goal than their seed
-    distance the seeds' centres are (0 but for rounding when it is their
+    padded and flat in the grid ``new``, ``W`` wide); ``inf`` when none
+    changed. The straight distance to the goal is a lower bound less
+    ``slack``: how much nearer the goal than their seed distance the seeds'
+    centres are (0 but for rounding when it is their
     distance). A settled cell's distance is one (on the old map: the module
     docstring), and so is, for a cell the search has not settled, ``frontier``
     less the key's lower bound from the cell on to ``box``
@@ -114,6 +114,14 @@ def _change_radius(cells, was, new, dist, done, W, pad, h, gx, gy, slack, fronti
                 if v < m:
                     m = v
     return m
+
+
+@njit(cache=True, inline="always")
+def _came_from_kept(u, nxt, done):
+    """Whether the tentative cell ``u`` had its distance from a cell now kept
+    (settled) or is a seed (no next cell): then it is exact (module docstring)."""
+    p = nxt[u]
+    return p < 0 or done[p]
 
 
 @njit(cache=True, inline="always")
@@ -213,8 +221,7 @@ def _rewind(
     n_kept = 0
     for k in range(n_queued):  # kept where its distance came from a kept cell (or a seed)
         u = queued[k]
-        p = nxt[u]
-        if p < 0 or (done[p] and dist[p] < m):
+        if _came_from_kept(u, nxt, done):
             queued[n_kept] = u
             n_kept += 1
         else:
@@ -278,8 +285,7 @@ def _rewind_bands(
         if done[u] or mark[u] == stamp:
             continue
         mark[u] = stamp
-        p = nxt[u]
-        if p < 0 or done[p]:  # its distance is from a kept cell (or its seed's): exact
+        if _came_from_kept(u, nxt, done):
             kept[n_kept] = u
             n_kept += 1
             continue
