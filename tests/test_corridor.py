@@ -7,6 +7,7 @@ map never leak one goal's search into another's."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -252,8 +253,50 @@ def test_the_search_from_the_goal_stops_short_and_gives_the_same_corridor(tube):
         short.widen(asked)
         whole.widen(asked)
         went.append(short._searched_to)
+        # no further than the slack's limit of the farthest piece asked so far
+        margin = corridor.CORRIDOR_MARGIN_BLOCKS * c.graph.block * c.graph.h
+        far = (1.0 + corridor.CORRIDOR_SLACK) * full[short._asked].max() + margin
+        assert went[-1] <= far + 1e-9
         np.testing.assert_array_equal(short.allowed, whole.allowed)
-        exact = np.isfinite(short._from_goal) & (short._from_goal <= short._searched_to)
+        # exact wherever the distance plus the A* bound is within the limit
+        boxes = corridor.target_boxes(c.graph.centres[short._searched_for])
+        bound = np.array([corridor._to_boxes(x, y, boxes) for x, y in c.graph.centres])
+        exact = np.isfinite(short._from_goal) & (short._from_goal + bound <= short._searched_to)
         np.testing.assert_array_equal(short._from_goal[exact], full[exact])
+        assert (short._from_goal >= full).all()  # and never below the true distance
     assert np.isfinite(went[0]) and went[0] < 0.5 * full[reachable].max()  # it stopped short
     assert short.reachable(asked) and whole.reachable(asked)
+
+
+def test_target_boxes_hold_every_point():
+    rng = np.random.default_rng(4)
+    for n in (1, 5, 16, 17, 300):
+        pts = rng.uniform(0.0, 50.0, (n, 2))
+        boxes = corridor.target_boxes(pts)
+        assert 1 <= len(boxes) <= corridor.TARGET_BOXES
+        inside = (
+            (boxes[None, :, 0] <= pts[:, None, 0])
+            & (pts[:, None, 0] <= boxes[None, :, 2])
+            & (boxes[None, :, 1] <= pts[:, None, 1])
+            & (pts[:, None, 1] <= boxes[None, :, 3])
+        )
+        assert inside.any(axis=1).all()
+
+
+def test_the_search_from_the_goal_runs_towards_the_pieces_asked():
+    """A*'s order: to a piece across the floor the coarse search reaches (sets a
+    distance for) under half the pieces Dijkstra's order does to the same
+    limit, with the same exact distances on the way."""
+    scn, world = _rooms_world()
+    field = geodesic.geodesic_field(world, scn.cases[0].goal, Params(), Tuning())
+    c = field.corridor
+    g = c.graph
+    full, _ = g.distances_from(c._goal_pieces, c._goal_d)
+    reachable = np.flatnonzero(np.isfinite(full))
+    far = reachable[np.argsort(full[reachable])][int(0.9 * len(reachable)) :][:1]
+    towards, limit = g.distances_towards(c._goal_pieces, c._goal_d, far, 0.02, 0.8)
+    assert math.isfinite(limit) and towards[far[0]] == full[far[0]]
+    around, _ = g.distances_from(c._goal_pieces, c._goal_d, limit=limit)
+    n_towards, n_around = np.isfinite(towards).sum(), np.isfinite(around).sum()
+    assert n_towards < 0.5 * n_around, (n_towards, n_around)
+    assert (towards >= full).all()

@@ -301,6 +301,9 @@ def test_segment_clearance_is_the_reference_to_the_bit(world):
     path = np.vstack([a[:50], b[:50]])
     path_want = [ref_segment_clearance(*path[i], *path[i + 1], world) for i in range(99)]
     assert world.path_clearances(path).tobytes() == np.array(path_want).tobytes()
+    for cap in (0.0, 0.2, 1.0):  # capped: exactly min(clearance, cap)
+        want_cap = np.minimum(np.array(path_want), cap)
+        assert world.path_clearances(path, cap=cap).tobytes() == want_cap.tobytes()
 
 
 def test_near_features_are_the_reference_rows(world):
@@ -441,3 +444,20 @@ def test_queries_visit_only_nearby_obstacles():
         else:
             assert per_point == per_segment == per_step == n_items
             assert c.tobytes() == indexed[0].tobytes() and s.tobytes() == indexed[1].tobytes()
+
+
+def test_capped_path_clearances_stop_at_the_cap():
+    """A caller that reads only ``min(clearance, cap)`` (the loop erasure, at
+    ``D0``) pays for the cells within the cap, not for the way across open
+    space to the nearest obstacle: the same values, a fraction of the work."""
+    world = random_world(18, n=300, size=200.0)
+    k = world.kernel
+    t = np.linspace(0.0, 1.0, 2001)[:, None]
+    path = np.array([5.0, 5.0]) + t * np.array([190.0, 185.0])  # steps of 0.13 m
+    candidates_visited(k, reset=True)
+    exact = world.path_clearances(path)
+    n_exact = candidates_visited(k, reset=True)
+    capped = world.path_clearances(path, cap=0.2)
+    n_capped = candidates_visited(k, reset=True)
+    assert capped.tobytes() == np.minimum(exact, 0.2).tobytes()
+    assert n_capped < 0.2 * n_exact, (n_capped, n_exact)

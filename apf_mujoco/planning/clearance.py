@@ -198,8 +198,10 @@ def _least_distance_indexed(ax, ay, bx, by, seg, w, e, bound):
 
 
 @njit(cache=True, inline="always")
-def _query_clearance(ax, ay, bx, by, seg, w):
-    """:func:`segment_clearance` of AB (``seg``), else :func:`clearance` of A."""
+def _query_clearance(ax, ay, bx, by, seg, w, cap):
+    """:func:`segment_clearance` of AB (``seg``), else :func:`clearance` of A;
+    at most ``cap`` (exactly ``min(clearance, cap)``: the query stops once
+    nothing nearer than ``cap`` can be left unvisited)."""
     W = w.width
     H = w.height
     cx, cy = (bx, by) if seg else (0.0, 0.0)  # B as the index's checks see it
@@ -207,12 +209,12 @@ def _query_clearance(ax, ay, bx, by, seg, w):
         best = _least_distance_all(ax, ay, bx, by, seg, w)
     else:
         e = _query_slack(w.reals, ax, ay, cx, cy)
-        bound = np.inf  # what the border gives: nothing farther matters
-        if w.border:
+        bound = cap + w.radius  # nothing farther matters: the cap ...
+        if w.border:  # ... or what the border gives
             if seg:
-                bound = min(ax, W - ax, ay, H - ay, bx, W - bx, by, H - by)
+                bound = min(bound, ax, W - ax, ay, H - ay, bx, W - bx, by, H - by)
             else:
-                bound = min(ax, W - ax, ay, H - ay)
+                bound = min(bound, ax, W - ax, ay, H - ay)
         best = _least_distance_indexed(ax, ay, bx, by, seg, w, e, bound)
     if w.border:
         if seg:
@@ -220,13 +222,13 @@ def _query_clearance(ax, ay, bx, by, seg, w):
             best = min(best, ax, W - ax, ay, H - ay, bx, W - bx, by, H - by)
         else:
             best = min(best, ax, W - ax, ay, H - ay)
-    return best - w.radius
+    return min(best - w.radius, cap)
 
 
 @njit(cache=True)
 def clearance(qx, qy, w):
     """C-space clearance of point ``q``: min over all obstacles (negative inside)."""
-    return _query_clearance(qx, qy, qx, qy, False, w)
+    return _query_clearance(qx, qy, qx, qy, False, w, np.inf)
 
 
 @njit(cache=True)
@@ -237,16 +239,20 @@ def segment_clearance(ax, ay, bx, by, w):
     is feasible when this is >= D0. A value <= 0 means the segment enters or
     crosses a C-space obstacle.
     """
-    return _query_clearance(ax, ay, bx, by, True, w)
+    return _query_clearance(ax, ay, bx, by, True, w, np.inf)
 
 
 @njit(cache=True)
-def path_clearances(path, w):
-    """Clearance of every segment of a polyline ``path`` (n, 2) -> (n-1,)."""
+def path_clearances(path, w, cap):
+    """Clearance of every segment of a polyline ``path`` (n, 2) -> (n-1,), each
+    at most ``cap`` (``inf``: exact): a caller that reads only ``min(c, cap)``
+    pays for the cells within ``cap`` of each segment, not for the way to the
+    nearest obstacle across open space."""
     n = path.shape[0]
     out = np.empty(max(n - 1, 0))
     for i in range(n - 1):
-        out[i] = segment_clearance(path[i, 0], path[i, 1], path[i + 1, 0], path[i + 1, 1], w)
+        a0, a1, b0, b1 = path[i, 0], path[i, 1], path[i + 1, 0], path[i + 1, 1]
+        out[i] = _query_clearance(a0, a1, b0, b1, True, w, cap)
     return out
 
 

@@ -49,9 +49,18 @@ the slack's corridor. Over 36 cases of seven families at 60 and 200 m (seed
 everywhere: 0.9996 x, 0.70 x the slack's time instead of 0.65 x).
 
 **Stopping short.** The coarse search from the goal goes only as far as the
-asked pieces need (twice the farthest one's straight-line distance, then
-twice as far again when a later question needs it), not to the far side of
-the map: a plan to a goal 15 m away on a 200 m office floor, 11 -> 4 ms.
+asked pieces need, in A*'s order towards them (:func:`_astar`: keyed by the
+distance plus the straight distance to the nearest of a few boxes round the
+asked pieces, :func:`target_boxes`). Once the last of them is settled, ``d``
+the farthest, it goes on until the least key passes ``(1 + CORRIDOR_SLACK) d``
+plus :data:`CORRIDOR_MARGIN_BLOCKS` block sides, and stops: every piece the
+tube's descent and the slack's corridor read is then exact (a piece on a way
+to an asked piece, or within the slack of one, has a distance plus bound
+within that). It is made again when a later question asks about other
+pieces. A plan to a goal 15 m away on a 200 m office floor, 11 -> 4 ms
+(stopping short); an ellipse round the way instead of a disc round the goal
+(A*'s order). Until this release the search was Dijkstra's, its limit a
+guess: twice the farthest piece's straight-line distance, doubled while short.
 """
 
 from __future__ import annotations
@@ -222,15 +231,26 @@ def _border_pairs(label, Hp, Wp, pad, s):
     return a[:m].copy(), b[:m].copy()
 
 
-@njit(cache=True)
-def _dijkstra(indptr, indices, weights, sources, source_d, other, limit):
-    """Dijkstra's search on the coarse graph (CSR) from ``sources`` at
-    ``source_d``; a node is expanded only while its distance plus ``other`` of it
-    is at most ``limit``. Returns the distances (``inf``: not reached)."""
-    n = indptr.shape[0] - 1
+@njit(cache=True, inline="always")
+def _to_boxes(x, y, boxes):
+    """The straight distance from ``(x, y)`` to the nearest of ``boxes``
+    (rows ``[x0, y0, x1, y1]``; 0 inside one)."""
+    best = np.inf
+    for k in range(boxes.shape[0]):
+        dx = max(boxes[k, 0] - x, 0.0, x - boxes[k, 2])
+        dy = max(boxes[k, 1] - y, 0.0, y - boxes[k, 3])
+        best = min(best, math.sqrt(dx * dx + dy * dy))
+    return best
+
+
+@njit(cache=True, inline="always")
+def _seeded_queue(n, m, sources, source_d, cx, cy, boxes):
+    """The distances, settled flags and heap (room for ``m`` edges) of a search
+    from ``sources`` at ``source_d`` over ``n`` pieces; keyed by the distance
+    plus :func:`_to_boxes` of the centres ``cx``, ``cy`` when there are ``boxes``."""
     dist = np.full(n, np.inf)
     done = np.zeros(n, dtype=np.bool_)
-    cap = max(16, indices.shape[0] + sources.shape[0] + 1)
+    cap = max(16, m + sources.shape[0] + 1)
     hk = np.empty(cap)
     hv = np.empty(cap, dtype=np.int64)
     size = 0
@@ -238,26 +258,116 @@ def _dijkstra(indptr, indices, weights, sources, source_d, other, limit):
         v = sources[k]
         if source_d[k] < dist[v]:
             dist[v] = source_d[k]
-            heap_push(hk, hv, size, source_d[k], v)
+            key = source_d[k]
+            if boxes.shape[0]:
+                key += _to_boxes(cx[v], cy[v], boxes)
+            heap_push(hk, hv, size, key, v)
             size += 1
+    return dist, done, hk, hv, size
+
+
+@njit(cache=True, inline="always")
+def _relax(indptr, indices, weights, v, d, dist, hk, hv, size, cx, cy, boxes):
+    """Relax the edges of the piece ``v`` settled at ``d``: each neighbour made
+    nearer is pushed, keyed as in :func:`_seeded_queue`. Returns the heap."""
+    for e in range(indptr[v], indptr[v + 1]):
+        u = indices[e]
+        nd = d + weights[e]
+        if nd < dist[u]:
+            dist[u] = nd
+            hk = grown(hk, size)
+            hv = grown(hv, size)
+            key = nd
+            if boxes.shape[0]:
+                key += _to_boxes(cx[u], cy[u], boxes)
+            heap_push(hk, hv, size, key, u)
+            size += 1
+    return hk, hv, size
+
+
+@njit(cache=True)
+def _dijkstra(indptr, indices, weights, sources, source_d, other, limit):
+    """Dijkstra's search on the coarse graph (CSR) from ``sources`` at
+    ``source_d``; a node is expanded only while its distance plus ``other`` of
+    it (empty: 0) is at most ``limit``, and without ``other`` the search stops
+    at the first node beyond it. Returns the distances (``inf``: not reached;
+    exact up to the limit, at least the limit beyond it) and the limit
+    (``inf`` if the search ran out of nodes: every distance is exact)."""
+    n = indptr.shape[0] - 1
+    none = np.zeros(0)
+    nob = np.zeros((0, 4))
+    dist, done, hk, hv, size = _seeded_queue(
+        n, indices.shape[0], sources, source_d, none, none, nob
+    )
     while size > 0:
         d, v = heap_pop(hk, hv, size)
         size -= 1
         if done[v] or d > dist[v]:
             continue
+        if other.shape[0] == 0 and d > limit:
+            return dist, limit  # everything nearer than the limit is settled
         done[v] = True
-        if d + other[v] > limit:
+        if d + (other[v] if other.shape[0] else 0.0) > limit:
             continue
-        for e in range(indptr[v], indptr[v + 1]):
-            u = indices[e]
-            nd = d + weights[e]
-            if nd < dist[u]:
-                dist[u] = nd
-                hk = grown(hk, size)
-                hv = grown(hv, size)
-                heap_push(hk, hv, size, nd, u)
-                size += 1
-    return dist
+        hk, hv, size = _relax(indptr, indices, weights, v, d, dist, hk, hv, size, none, none, nob)
+    return dist, np.inf
+
+
+@njit(cache=True)
+def _astar(indptr, indices, weights, cx, cy, sources, source_d, targets, boxes, slack, margin):
+    """:func:`_dijkstra` towards the pieces ``targets`` (a mask) in A*'s order:
+    keyed by the distance plus the straight distance from the piece's centre
+    to the nearest of ``boxes``, which hold every target's centre. An edge is
+    at least as long as the straight line between its centres (its cost
+    factor is >= 1), so that bound never falls by more than an edge's cost: a
+    settled piece's distance is exact. Once every target is settled, ``d`` the
+    farthest, the search goes on until the least key passes
+    ``(1 + slack) d + margin``: every piece whose distance plus bound is within
+    that is then exact. Returns the distances and that limit (``inf``: the
+    search ran out of pieces, every distance is exact)."""
+    n = indptr.shape[0] - 1
+    dist, done, hk, hv, size = _seeded_queue(n, indices.shape[0], sources, source_d, cx, cy, boxes)
+    left = 0
+    for v in range(n):
+        if targets[v]:
+            left += 1
+    far = 0.0
+    limit = np.inf
+    while size > 0:
+        f, v = heap_pop(hk, hv, size)
+        size -= 1
+        if f > limit:
+            return dist, limit
+        if done[v]:
+            continue
+        done[v] = True
+        d = dist[v]
+        if left > 0 and targets[v]:
+            left -= 1
+            far = max(far, d)
+            if left == 0:
+                limit = (1.0 + slack) * far + margin
+        hk, hv, size = _relax(indptr, indices, weights, v, d, dist, hk, hv, size, cx, cy, boxes)
+    return dist, np.inf
+
+
+#: :func:`target_boxes`: at most this many boxes bound the targets of an A* search.
+TARGET_BOXES = 16
+
+
+def target_boxes(points: np.ndarray, most: int = TARGET_BOXES) -> np.ndarray:
+    """Boxes ``[x0, y0, x1, y1]`` holding every one of ``points`` (n, 2): each
+    point its own when there are at most ``most``, else ``most`` runs of them
+    in order along the longer side of their bounds (so the bound of
+    :func:`_astar` stays near the straight distance to the nearest point for
+    a long run of them, at ``most`` tests a key)."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(p) <= most:
+        return np.hstack([p, p])
+    axis = int(np.ptp(p[:, 1]) > np.ptp(p[:, 0]))
+    p = p[np.argsort(p[:, axis], kind="stable")]
+    starts = (np.arange(most) * len(p)) // most
+    return np.hstack([np.minimum.reduceat(p, starts), np.maximum.reduceat(p, starts)])
 
 
 @njit(cache=True)
@@ -376,6 +486,14 @@ class CoarseGraph:
         j = np.clip((self.centres[:, 1] / side).astype(np.int64), 0, nby - 1)
         return j * nbx + i
 
+    @functools.cached_property
+    def _cx(self) -> np.ndarray:
+        return np.ascontiguousarray(self.centres[:, 0])
+
+    @functools.cached_property
+    def _cy(self) -> np.ndarray:
+        return np.ascontiguousarray(self.centres[:, 1])
+
     @property
     def n_pieces(self) -> int:
         return int(self.centres.shape[0])
@@ -387,13 +505,42 @@ class CoarseGraph:
 
     def distances_from(
         self, sources: np.ndarray, source_d: np.ndarray | None = None, limit: float = math.inf
-    ) -> np.ndarray:
-        """Coarse distances of every piece from ``sources``: exact up to
-        ``limit``; beyond it at least ``limit`` (``inf``: not reached)."""
+    ) -> tuple[np.ndarray, float]:
+        """Coarse distances of every piece from ``sources``: exact up to the
+        limit returned; beyond it at least that limit (``inf``: not reached;
+        a limit of ``inf``: the search ran out of pieces, all of it is exact)."""
         sources = np.asarray(sources, dtype=np.int64)
         d0 = np.zeros(len(sources)) if source_d is None else np.asarray(source_d, np.float64)
-        zero = np.zeros(self.n_pieces)
-        return _dijkstra(self.indptr, self.indices, self.weights, sources, d0, zero, limit)
+        dist, reached = _dijkstra(
+            self.indptr, self.indices, self.weights, sources, d0, np.zeros(0), float(limit)
+        )
+        return dist, float(reached)
+
+    def distances_towards(
+        self,
+        sources: np.ndarray,
+        source_d: np.ndarray,
+        targets: np.ndarray,
+        slack: float = 0.0,
+        margin: float = 0.0,
+    ) -> tuple[np.ndarray, float]:
+        """Coarse distances from ``sources`` by the search in A*'s order towards
+        the pieces ``targets`` (:func:`_astar`): exact for every piece whose
+        distance plus its straight distance to the targets' boxes is within the
+        limit returned (``inf``: every distance is exact), at least as large
+        as the true one everywhere else."""
+        sources = np.asarray(sources, dtype=np.int64)
+        targets = np.asarray(targets, dtype=np.int64)
+        if not len(targets):  # nothing asked: the sources' own surroundings
+            return self.distances_from(sources, source_d, limit=margin)
+        mask = np.zeros(self.n_pieces, dtype=np.bool_)
+        mask[targets] = True
+        boxes = target_boxes(self.centres[targets])
+        dist, reached = _astar(
+            self.indptr, self.indices, self.weights, self._cx, self._cy, sources,
+            np.asarray(source_d, np.float64), mask, boxes, float(slack), float(margin),
+        )  # fmt: skip
+        return dist, float(reached)
 
 
 def coarse_graph(
@@ -466,9 +613,12 @@ class Corridor:
         self._goal_pieces = np.asarray(goal_pieces, dtype=np.int64)
         self._goal_d = np.asarray(goal_d, dtype=np.float64)
         self._from_goal: np.ndarray | None = None
-        #: :attr:`_from_goal` is exact up to this distance (and above it no piece
-        #: is nearer than it; ``inf``: the whole graph was searched).
+        #: :attr:`_from_goal` is exact for every piece whose distance plus its
+        #: straight distance to the pieces searched for is within this (and at
+        #: least the true distance elsewhere; ``inf``: all of it is exact) ...
         self._searched_to = -math.inf
+        #: ... the pieces searched for: every piece asked about so far.
+        self._searched_for = np.zeros(graph.n_pieces, dtype=np.bool_)
         #: Which pieces the search may enter (none until something is asked).
         self.allowed = np.zeros(graph.n_pieces, dtype=np.bool_)
         self._asked = np.zeros(0, dtype=np.int64)
@@ -484,34 +634,29 @@ class Corridor:
     def _distances_for(self, pieces: np.ndarray, whole: bool = False) -> np.ndarray:
         """Coarse distances from the goal, exact for ``pieces`` and for every
         piece within the slack's limit of the farthest of them (what
-        :meth:`widen` reads; the distances beyond it are at least as far as the
-        search went, ``inf`` or not). The search from the goal stops there, not
-        at the far side of the map, and goes further (twice as far, from the
-        start) when a later question needs it."""
+        :meth:`widen` reads; the distances beyond it are at least the true
+        ones, ``inf`` or not). The search from the goal runs in A*'s order
+        towards the pieces asked so far and stops there (see the module
+        docstring), not at the far side of the map; it is made again when a
+        later question asks about other pieces."""
+        dg = self._from_goal
+        pieces = np.asarray(pieces, dtype=np.int64)
+        if dg is not None and (
+            self._searched_to == math.inf or (not whole and self._searched_for[pieces].all())
+        ):
+            return dg
         g = self.graph
-        margin = CORRIDOR_MARGIN_BLOCKS * g.block * g.h
-        while True:
-            dg = self._from_goal
-            if dg is not None:
-                d = dg[pieces]
-                if self._searched_to == math.inf or (
-                    not whole
-                    and (d <= self._searched_to).all()
-                    and (1.0 + CORRIDOR_SLACK) * float(d.max(initial=0.0)) + margin
-                    <= self._searched_to
-                ):
-                    return dg
-            if whole:
-                limit = math.inf
-            elif math.isfinite(self._searched_to):
-                limit = 2.0 * self._searched_to
-            else:  # a first guess: twice as far as the farthest piece's centre
-                far = np.hypot(*(g.centres[pieces, None] - g.centres[self._goal_pieces]).T)
-                limit = 2.0 * float(far.min(axis=0).max(initial=0.0)) + 4.0 * margin
-            dg = g.distances_from(self._goal_pieces, self._goal_d, limit)
-            if not (dg[np.isfinite(dg)] > limit).any():
-                limit = math.inf  # nothing left beyond the limit: the search was whole
-            self._from_goal, self._searched_to = dg, limit
+        if whole:
+            dg, reached = g.distances_from(self._goal_pieces, self._goal_d)
+        else:
+            self._searched_for[pieces] = True
+            margin = CORRIDOR_MARGIN_BLOCKS * g.block * g.h
+            dg, reached = g.distances_towards(
+                self._goal_pieces, self._goal_d, np.flatnonzero(self._searched_for),
+                CORRIDOR_SLACK, margin,
+            )  # fmt: skip
+        self._from_goal, self._searched_to = dg, reached
+        return dg
 
     def covers(self, pieces: np.ndarray) -> bool:
         return bool(self.allowed[pieces].all()) if len(pieces) else True
@@ -559,7 +704,9 @@ class Corridor:
         best = float(dg[reach].min()) if len(reach) else math.inf
         if math.isfinite(best):
             limit = (1.0 + CORRIDOR_SLACK) * best + CORRIDOR_MARGIN_BLOCKS * g.block * g.h
-            dt = _dijkstra(g.indptr, g.indices, g.weights, reach, np.zeros(len(reach)), dg, limit)
+            dt, _ = _dijkstra(
+                g.indptr, g.indices, g.weights, reach, np.zeros(len(reach)), dg, limit
+            )
             allowed = dt + dg <= limit
             for _ in range(CORRIDOR_RINGS):
                 allowed[g.indices[allowed[g.sources]]] = True

@@ -248,7 +248,7 @@ def _pull(world: WorldView, pts: np.ndarray, P: float) -> np.ndarray:
     (:func:`_worst_point`): where a gap is narrower than ``2 P`` the pushed
     vertices through its middle stay."""
     n = len(pts)
-    clr = np.minimum(world.path_clearances(pts), P)
+    clr = world.path_clearances(pts, cap=P)
     idx = [0]
     a = 0
     while a < n - 1:

@@ -169,5 +169,5 @@ def erase_loops(
     p = np.ascontiguousarray(path, dtype=np.float64)
     if len(p) < 3:
         return p.copy()
-    seg = world.path_clearances(p)
+    seg = world.path_clearances(p, cap=D0)  # only min(D0, ...) of it is read
     return p[loop_erasure_indices(p, seg, float(radius), float(D0), float(keep), world.kernel)]

@@ -68,6 +68,8 @@ class _Scratch:
 #: Cells of search arrays a pool keeps per grid size (some 25 bytes each; 34 in
 #: A*-order searches).
 _POOL_CELLS = 2_000_000
+#: ... of which a map's preparation allocates this many (at least two sets).
+_RESERVE_CELLS = 1_000_000
 
 
 class _ScratchPool:
@@ -82,9 +84,11 @@ class _ScratchPool:
         self.sets: list[_Scratch] = []
 
     def reserve(self, focused: bool = False) -> None:
-        """Allocate two sets now (a map's preparation), not at the first searches;
-        with ``focused`` also their A*-order arrays (``band_next``, ``listed``)."""
-        while len(self.sets) < min(self.size, 2):
+        """Allocate the sets now (a map's preparation), not at the first searches:
+        two, or as many as :data:`_RESERVE_CELLS` cells hold (a small map's
+        goals each get theirs without filling fresh memory in a plan); with
+        ``focused`` also their A*-order arrays (``band_next``, ``listed``)."""
+        while len(self.sets) < min(self.size, max(2, _RESERVE_CELLS // max(self.n, 1))):
             self.sets.append(_Scratch(self.n))
         if focused:
             for s in self.sets:

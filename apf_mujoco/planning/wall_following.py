@@ -437,7 +437,7 @@ def _ring_walk(
     pts = _points_along(ring, s)
     # entering the wall from q must itself be safe
     walk = np.vstack([np.asarray(q, dtype=float)[None], pts])
-    bad = np.flatnonzero(world.path_clearances(walk) <= 0.0)
+    bad = np.flatnonzero(world.path_clearances(walk, cap=1.0) <= 0.0)  # only the sign
     if len(bad) == 0:
         return walk, True
     return walk[: int(bad[0]) + 1], False

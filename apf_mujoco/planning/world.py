@@ -220,9 +220,11 @@ class WorldView:
             segment_clearance(float(a[0]), float(a[1]), float(b[0]), float(b[1]), self.kernel)
         )
 
-    def path_clearances(self, path: np.ndarray) -> np.ndarray:
-        """Least C-space clearance of every segment of the polyline ``path`` (n, 2)."""
-        return path_clearances(np.ascontiguousarray(path, dtype=np.float64), self.kernel)
+    def path_clearances(self, path: np.ndarray, cap: float = math.inf) -> np.ndarray:
+        """Least C-space clearance of every segment of the polyline ``path`` (n, 2),
+        each at most ``cap`` (exactly ``min(clearance, cap)``, and cheaper)."""
+        p = np.ascontiguousarray(path, dtype=np.float64)
+        return path_clearances(p, self.kernel, float(cap))
 
     # -- polygons (shapely) -------------------------------------------------
     def obstacle_polygons(self, grow: float) -> list[Polygon]:
