@@ -232,6 +232,15 @@ def clearance(qx, qy, w):
 
 
 @njit(cache=True)
+def _segment_clearance_below(ax, ay, bx, by, w, cap):
+    """:func:`segment_clearance`, at most ``cap`` (exactly ``min(clearance,
+    cap)``). The one compiled copy of the segment query, which
+    :func:`segment_clearance` and :func:`path_clearances` call (each
+    inlining it would compile it again: some 10 s of a first run)."""
+    return _query_clearance(ax, ay, bx, by, True, w, cap)
+
+
+@njit(cache=True)
 def segment_clearance(ax, ay, bx, by, w):
     """C-space clearance of the segment AB: the least clearance of any of its points.
 
@@ -239,7 +248,7 @@ def segment_clearance(ax, ay, bx, by, w):
     is feasible when this is >= D0. A value <= 0 means the segment enters or
     crosses a C-space obstacle.
     """
-    return _query_clearance(ax, ay, bx, by, True, w, np.inf)
+    return _segment_clearance_below(ax, ay, bx, by, w, np.inf)
 
 
 @njit(cache=True)
@@ -252,7 +261,7 @@ def path_clearances(path, w, cap):
     out = np.empty(max(n - 1, 0))
     for i in range(n - 1):
         a0, a1, b0, b1 = path[i, 0], path[i, 1], path[i + 1, 0], path[i + 1, 1]
-        out[i] = _query_clearance(a0, a1, b0, b1, True, w, cap)
+        out[i] = _segment_clearance_below(a0, a1, b0, b1, w, cap)
     return out
 
 
