@@ -57,7 +57,7 @@ from apf_mujoco.planning.geodesic_way import prepare_geodesic as prepare_geodesi
 from apf_mujoco.planning.geodesic_way import uses_corridor as uses_corridor
 from apf_mujoco.planning.geodesic_way import uses_focused_search as uses_focused_search
 from apf_mujoco.planning.scenario import Params, Tuning
-from apf_mujoco.planning.world import WorldView, map_is_known, merge_for
+from apf_mujoco.planning.world import SIGN_CAP, WorldView, map_is_known, merge_for
 
 __all__ = [
     "GeodesicField",
@@ -142,7 +142,7 @@ def _escape_points(
         head = np.vstack([np.asarray(q, dtype=np.float64)[None], back[:-1]])
         pts = np.vstack([head, pts])
         corners = np.vstack([head, way])
-    if len(pts) < 2 or world.path_clearances(corners).min() <= 0.0:
+    if len(pts) < 2 or world.path_clearances(corners, cap=SIGN_CAP).min() <= 0.0:
         return None
     return pts
 

@@ -198,7 +198,7 @@ class GeodesicField:
         changed (the change is at the goal) starts over."""
         if clearance.shape != self._clr.shape:
             raise ValueError(f"rebase: a grid of shape {clearance.shape}, not {self._clr.shape}")
-        cells, _ = _changed_cells(self._clr_flat, clearance.ravel())
+        cells = _changed_cells(self._clr_flat, clearance.ravel())
         self.rebase_cells(clearance, cells, seeds, seed_dist)
 
     def rebase_cells(

@@ -61,21 +61,18 @@ def reverse_moves(delta: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def _changed_cells(old, new):
-    """The cells whose clearance differs between ``old`` and ``new`` (flat), and
-    their clearance in ``old``."""
+    """The cells whose clearance differs between ``old`` and ``new`` (flat)."""
     n = 0
     for c in range(old.shape[0]):
         if old[c] != new[c]:
             n += 1
     cells = np.empty(n, dtype=np.int64)
-    was = np.empty(n)
     k = 0
     for c in range(old.shape[0]):
         if old[c] != new[c]:
             cells[k] = c
-            was[k] = old[c]
             k += 1
-    return cells, was
+    return cells
 
 
 @njit(cache=True)

@@ -56,7 +56,7 @@ from apf_mujoco.planning.geodesic import GeodesicField, finer_way, geodesic_fiel
 from apf_mujoco.planning.geodesic_way import field_on
 from apf_mujoco.planning.geometry import polyline_length
 from apf_mujoco.planning.scenario import Params, Tuning
-from apf_mujoco.planning.world import WorldView
+from apf_mujoco.planning.world import SIGN_CAP, WorldView
 
 __all__ = ["SeenMapEscape", "SeenWay", "standing_still"]
 
@@ -149,7 +149,7 @@ class SeenMapEscape:
         if pts is None or len(pts) < 2:
             self.way = None
             return None
-        if view.path_clearances(pts).min() < 0.0:  # found on an earlier map, cut now
+        if view.path_clearances(pts, cap=SIGN_CAP).min() < 0.0:  # found on an earlier map, cut now
             self.way = None
             self.pending = True
             return self._clear_part(view, q)
@@ -180,7 +180,7 @@ class SeenMapEscape:
         pts = None
         if static.clearance(q) >= 0.0 and static.clearance(goal) >= 0.0:
             pts = finer_way(static, q, goal, self.params, self.tuning)
-        if pts is None or len(pts) < 2 or view.path_clearances(pts).min() < 0.0:
+        if pts is None or len(pts) < 2 or view.path_clearances(pts, cap=SIGN_CAP).min() < 0.0:
             self._finer_failed_at = self._step
             return None
         self._finer_failed_at = None

@@ -55,7 +55,7 @@ from shapely.geometry import LineString, MultiPolygon, Point
 from apf_mujoco.planning.geometry import BOUNDARY_TOL, nearest_feature, segment_clearance
 from apf_mujoco.planning.perception import Scan, visible_sides
 from apf_mujoco.planning.scenario import RULE_SETS, Tuning
-from apf_mujoco.planning.world import WorldView, merge_for
+from apf_mujoco.planning.world import SIGN_CAP, WorldView, merge_for
 
 
 @dataclass(frozen=True)
@@ -437,7 +437,7 @@ def _ring_walk(
     pts = _points_along(ring, s)
     # entering the wall from q must itself be safe
     walk = np.vstack([np.asarray(q, dtype=float)[None], pts])
-    bad = np.flatnonzero(world.path_clearances(walk, cap=1.0) <= 0.0)  # only the sign
+    bad = np.flatnonzero(world.path_clearances(walk, cap=SIGN_CAP) <= 0.0)
     if len(bad) == 0:
         return walk, True
     return walk[: int(bad[0]) + 1], False

@@ -37,6 +37,10 @@ from apf_mujoco.planning.scenario import Box, Case, Cylinder, Scenario
 
 #: Segments used per quarter circle when a circle is turned into a polygon.
 CIRCLE_QUAD_SEGS = 16
+#: The ``cap`` of :meth:`WorldView.path_clearances` for a caller that reads only
+#: the sign (a path entering or touching an obstacle): any positive cap gives
+#: the same sign, and a small one stops each query at the cells next to it.
+SIGN_CAP = 1e-3
 
 
 def _pack_boxes(boxes: Sequence[Box]) -> np.ndarray:
