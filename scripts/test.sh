@@ -137,6 +137,7 @@ warm_kernels() {
   d=$(mktemp -d "$tmp/warm.XXXXXX")
   (
     cd "$d"
+    export APF_MUJOCO_KERNELS=compiled # compile here, not in the background
     "$cli" plan paper_like || true
     "$cli" plan traps || true
     "$cli" run sensed_rules --case rule-a || true
@@ -180,16 +181,38 @@ assert not peers.ompl_available()
 assert "scipy" not in sys.modules, "the core imported scipy"
 print(f"test: wheel: robot model {Path(*DEFAULT_ROBOT_XML.parts[-3:])} found, bench imports")
 EOF
-  # one run writes both (each run of a fresh install compiles the kernels first)
+  # One run writes both. A fresh install's first run does not wait for the
+  # compiler: it runs the kernels' Python source while they compile in the
+  # background (apf_mujoco.planning.kernel_mode); the second run, once they are
+  # cached, runs them compiled and must drive the same path.
+  export NUMBA_CACHE_DIR=$tmp/wheel-kernels # fresh whatever ran before on this machine
   "$venv/bin/apf-mujoco" run paper_like --case c1 --json r.json --video c1.mp4 \
-    --width 320 --height 240 --fps 10
+    --width 320 --height 240 --fps 10 2>first.err
+  cat first.err
+  grep -q "compiling them in the background" first.err
+  "$venv/bin/python" - <<'EOF'
+import time
+
+from apf_mujoco.planning import kernel_mode
+
+t0 = time.monotonic()
+while not kernel_mode.kernels_ready():  # generous: CI machines can be busy
+    assert time.monotonic() - t0 < 1800, "the background compile did not finish in 30 min"
+    failed = kernel_mode._file("failed")
+    assert not failed.is_file(), failed.read_text()
+    time.sleep(2)
+print(f"test: wheel: background compile done, {time.monotonic() - t0:.0f} s after the first run")
+EOF
+  "$venv/bin/apf-mujoco" run paper_like --case c1 --json r2.json
   "$venv/bin/python" - <<'EOF'
 import json
 
-rows = json.load(open("r.json"))
-rows = rows if isinstance(rows, list) else [rows]
+rows, again = json.load(open("r.json")), json.load(open("r2.json"))
 assert rows and all(r.get("success") is True for r in rows), rows
-print(f"test: wheel: r.json: {len(rows)} run(s), success")
+assert [r["kernels"] for r in rows] == ["interpreted"], [r["kernels"] for r in rows]
+assert [r["kernels"] for r in again] == ["compiled"], [r["kernels"] for r in again]
+assert [r["path"] for r in rows] == [r["path"] for r in again], "another path compiled"
+print(f"test: wheel: r.json: {len(rows)} run(s), success; interpreted, then compiled: same path")
 EOF
   "$venv/bin/python" - <<'EOF'
 import os

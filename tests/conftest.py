@@ -13,10 +13,16 @@ contract files when they are there.
 
 from __future__ import annotations
 
+import os
 from importlib import resources
 from pathlib import Path
 
 import pytest
+
+# The tests (and the commands they start) compile the kernels first, as every
+# command did before the first-run shortcut (apf_mujoco.planning.kernel_mode):
+# tests/test_kernel_mode.py sets the variable itself where it tests the others.
+os.environ.setdefault("APF_MUJOCO_KERNELS", "compiled")
 
 from apf_mujoco import scenarios
 from apf_mujoco.planning.scenario import Scenario, load_scenario

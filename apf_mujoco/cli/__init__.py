@@ -247,6 +247,7 @@ def _main(argv: Sequence[str] | None) -> int:
             print(f"error: {_one_line(e)}", file=sys.stderr)
             return EXIT_USAGE
     from apf_mujoco.output import OutputError
+    from apf_mujoco.planning.kernel_mode import KernelModeError
     from apf_mujoco.planning.planners import PlannerError
     from apf_mujoco.planning.scenario import ScenarioError
 
@@ -262,6 +263,7 @@ def _main(argv: Sequence[str] | None) -> int:
         PlannerError,
         OutputError,
         MissingExtraError,
+        KernelModeError,
         _render_error(),
     ) as e:
         print(f"error: {_one_line(e)}", file=sys.stderr)

@@ -16,6 +16,7 @@ from apf_mujoco.cli.map_frame import (
 from apf_mujoco.cli.parsing import PLANNER_HELP, add_case_command
 from apf_mujoco.cli.results import finish, print_table, write_results
 from apf_mujoco.output import staged
+from apf_mujoco.planning import kernel_mode
 from apf_mujoco.planning.planners import PLANNERS, plan_case
 from apf_mujoco.planning.scenario import load_scenario
 from apf_mujoco.planning.world import WorldView
@@ -25,12 +26,14 @@ def plan_results(scenario, cases, planner: str) -> list[dict]:
     """Plan every case (geometry only) and return SCENARIO.md result records."""
     from apf_mujoco.planning.planners import warm_up
 
+    kernel_mode.choose_kernels(allow_interpreted=True)  # a fresh install: no wait
     warm_up(sensed=False)  # geometry only: the sensed kernels are not used
     out = []
     for case in cases:
         # geometry-only planning: the static map at t=0 (sensing needs `run`)
         known = case if case.knowledge == "known" else _as_known(case)
         world = WorldView.for_case(scenario, known)
+        start = kernel_mode.mark()
         res = plan_case(scenario, case, planner, world=world)
         out.append(
             {
@@ -51,6 +54,7 @@ def plan_results(scenario, cases, planner: str) -> list[dict]:
                 "wall_follows": res.wall_follows,
                 "direction": res.direction,
                 "tuning": scenario.tuning.as_dict(),
+                "kernels": kernel_mode.since(start),
                 "_result": res,
             }
         )

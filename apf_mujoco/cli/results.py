@@ -76,6 +76,13 @@ def print_table(rows: list[dict], columns=PLAN_COLUMNS, noun="goal", stream=None
         print(line([cell(r) for _, _, cell in columns]), file=stream)
     n_ok = sum(r["success"] for r in rows)
     print(f"{n_ok}/{len(rows)} cases reached the {noun}", file=stream)
+    slow = [r["case"] for r in rows if r.get("kernels", "compiled") != "compiled"]
+    if slow:
+        print(
+            f"(plan ms of {len(slow)} case(s) are the kernels' Python source's, run while they "
+            "compiled in the background: see 'kernels' in the JSON)",
+            file=stream,
+        )
 
 
 def write_results(path: str, records: list[dict], written: list[str]) -> None:

@@ -28,6 +28,7 @@ from apf_mujoco.cli.parsing import (
 )
 from apf_mujoco.cli.results import RUN_COLUMNS, finish, print_table, write_results
 from apf_mujoco.output import VIDEO_FORMATS, VIDEO_FPS, VIDEO_SIDE, staged
+from apf_mujoco.planning import kernel_mode
 from apf_mujoco.planning.planners import PLANNERS
 from apf_mujoco.planning.scenario import KNOWLEDGE_LEVELS, load_scenario
 
@@ -107,7 +108,8 @@ def _drive_case(scenario, case, args: argparse.Namespace, video: str | None, sho
 
 def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str]) -> list:
     """Drive every case in MuJoCo (recording those in ``videos``, showing each live
-    with ``--viewer``); ``(case, result)`` pairs.
+    with ``--viewer``); ``(case, result, kernels)`` triples (``kernels``: how the
+    kernels ran, :func:`~apf_mujoco.planning.kernel_mode.since`).
 
     Unless ``--no-progress``, stderr shows the cases done and each episode's
     simulated time against its expected length (planned path / robot speed;
@@ -120,12 +122,14 @@ def drive_cases(scenario, cases, args: argparse.Namespace, videos: dict[str, str
     from apf_mujoco.sim.progress import Progress
 
     show = False if getattr(args, "no_progress", False) else None
+    kernel_mode.choose_kernels(allow_interpreted=True)  # a fresh install: no wait
     results = []
     with Progress("cases", len(cases), "cases", enabled=show if len(cases) > 1 else False) as bar:
         for done, case in enumerate(cases):
             bar.set_postfix(case.name)
+            start = kernel_mode.mark()
             res = _drive_case(scenario, case, args, videos.get(case.name), show)
-            results.append((case, res))
+            results.append((case, res, kernel_mode.since(start)))
             bar.update_to(done + 1)
     return results
 
@@ -147,14 +151,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     written = []
     with staged():  # every video, the plot, the JSON and the paths, or none of them
         results = drive_cases(scenario, cases, args, videos)
-        rows = [{**res.to_json_dict(), "tuning": scenario.tuning.as_dict()} for _, res in results]
+        rows = [
+            {**res.to_json_dict(), "tuning": scenario.tuning.as_dict(), "kernels": kernels}
+            for _, res, kernels in results
+        ]
         rows = records_in_frame(rows, scenario, cases, args.frame)
         print_table(rows, RUN_COLUMNS, noun="target")
         written += [f"video written to {v}" for v in videos.values()]
         if args.plot:
             from apf_mujoco.bench.plotting import plot_episode
 
-            case, res = results[0]
+            case, res, _ = results[0]
             plot_episode(
                 scenario,
                 case,

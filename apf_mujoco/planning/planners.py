@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from apf_mujoco.planning import kernel_mode
 from apf_mujoco.planning.apf import apf_point_sequence
 from apf_mujoco.planning.bidirectional import OneWayPlan, bidirectional
 from apf_mujoco.planning.geodesic import prepare_geodesic
@@ -190,6 +191,7 @@ def prepare(
 
 _warmed = False
 _warmed_sensed = False
+_marked = False
 
 
 def warm_up(sensed: bool = True) -> None:
@@ -198,8 +200,16 @@ def warm_up(sensed: bool = True) -> None:
     plan is not charged with it (:func:`plan` calls it, without the sensed ones,
     before its first plan: compiling on a fresh install takes a minute, which
     must not eat a plan's time budget). Cheap after the first run (the machine
-    code is cached); a one-shot ``plan`` command loads only what it uses."""
-    global _warmed, _warmed_sensed
+    code is cached); a one-shot ``plan`` command loads only what it uses.
+
+    With every kernel loaded, the cache is marked ready
+    (:func:`~apf_mujoco.planning.kernel_mode.mark_ready`). A process that runs
+    the kernels' Python source (:mod:`~apf_mujoco.planning.kernel_mode`) has
+    nothing to load: there it only switches to the compiled kernels once a
+    background compile has cached them."""
+    global _warmed, _warmed_sensed, _marked
+    if kernel_mode.choose_kernels(allow_interpreted=False) == "interpreted":
+        return  # their Python source: nothing to load (kernel_mode)
     if not _warmed:
         _warmed = True
         from apf_mujoco.planning.scenario import Box, Cylinder
@@ -216,6 +226,12 @@ def warm_up(sensed: bool = True) -> None:
         from apf_mujoco.planning.replanning import warm_up_sensed
 
         warm_up_sensed()
+    if _warmed_sensed and not _marked:
+        _marked = True
+        kernel_mode.mark_ready()
+
+
+kernel_mode.on_switch(warm_up)
 
 
 def plan_case(

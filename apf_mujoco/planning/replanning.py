@@ -53,6 +53,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from apf_mujoco.planning import kernel_mode
 from apf_mujoco.planning.apf import ApfOutcome, apf_point_sequence, default_step_budget
 from apf_mujoco.planning.escape import Escape, EscapeState, follow_escape
 from apf_mujoco.planning.geodesic import geodesic_way
@@ -235,6 +236,8 @@ class Replanner:
         A plan that ends the episode has :attr:`PlanResult.ends_episode` set
         (:data:`ENDS_EPISODE`); so has the plan after ``tuning.stall_steps``
         plans in a row that were the robot's position alone (no way to drive)."""
+        if kernel_mode.mode() == "interpreted":  # until the background compile is done
+            kernel_mode.switch_when_ready()  # then loads them, before the step's clock
         t0 = time.perf_counter()
         here = finite_point("robot position", q)
         g = finite_point("target", target)
