@@ -130,6 +130,30 @@ def test_an_episode_that_switches_to_compiled_half_way_drives_the_same_path(
     assert np.array_equal(np.asarray(mixed.path), np.asarray(ref.path))
 
 
+def test_a_plan_that_switches_to_compiled_inside_it_finds_the_same_path(interpreted, monkeypatch):
+    """A long interpreted plan does not outlast the compile: it switches at the
+    next point where no kernel runs (the APF's loop, a search resumed, a map's
+    preparation), and the plan is the compiled one to the bit."""
+    fam = family_scenario("maze", size=20.0, seed=1, n_cases=3)
+    kernel_mode.use_compiled()
+    ref = _plans(fam, fam.cases, WorldView.from_shapes(*_shapes(fam)))
+    for i, case in enumerate(fam.cases):
+        kernel_mode.use_interpreted()
+        kernel_mode._State.background = True
+
+        def ready_at_the_second_look(calls={"n": 0}) -> bool:  # noqa: B006 -- a counter per case
+            calls["n"] += 1
+            return calls["n"] >= 2
+
+        monkeypatch.setattr(kernel_mode, "kernels_ready", ready_at_the_second_look)
+        monkeypatch.setattr(kernel_mode, "CHECK_EVERY_S", 0.0)
+        start = kernel_mode.mark()
+        world = WorldView.from_shapes(*_shapes(fam))
+        got = _plans(fam, [case], world)
+        assert kernel_mode.since(start) == "interpreted, then compiled", case.name
+        assert _same(got, [ref[i]]), case.name
+
+
 def test_an_interpreted_command_compiles_nothing(tmp_path):
     """With an empty cache and the Python source asked for, a plan and an unknown
     world's episode leave no compiled kernel in the cache (numba writes an index

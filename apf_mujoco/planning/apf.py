@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from apf_mujoco.planning import kernel_mode
 from apf_mujoco.planning.escape import EscapeState, follow_escape
 from apf_mujoco.planning.forces import net_force_rows
 from apf_mujoco.planning.geodesic import geodesic_escape
@@ -320,6 +321,7 @@ def apf_point_sequence(
     while True:
         if time.perf_counter() > deadline:
             return seq.outcome(False, "time_budget", wall_follows)
+        kernel_mode.poll()  # a fresh install: compiled from here once they are
         out = np.empty((min(seq.left, CHUNK_STEPS) + 1, 2))
         q = seq.q
         n, code = apf_steps(q[0], q[1], g[0], g[1], world.kernel, prm, crit, field, out)

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from apf_mujoco.planning import kernel_mode
 from apf_mujoco.planning.corridor import CoarseGraph, Corridor, FreeCells
 from apf_mujoco.planning.focused_search import _focused_search, _rekey
 from apf_mujoco.planning.geodesic_grid import _MOVES, _PAD, _move_tables, _near_cells
@@ -377,6 +378,7 @@ class GeodesicField:
         cells = np.unique(np.asarray(cells, dtype=np.int64))
         if len(cells) == 0:
             return
+        kernel_mode.poll()
         self.focus(cells)
         sc = self._arrays()
         targets = self._padded(cells)

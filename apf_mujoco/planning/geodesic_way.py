@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from apf_mujoco.planning import kernel_mode
 from apf_mujoco.planning.corridor import CoarseGraph, coarse_graph
 from apf_mujoco.planning.geodesic_field import GeodesicField
 from apf_mujoco.planning.geodesic_grid import _PAD, _grid_shape, _near_cells, clearance_grid
@@ -85,6 +86,7 @@ def prepare_geodesic(world: WorldView, params: Params, tuning: Tuning) -> None:
     h, _, _ = _grid_shape(world, tuning)
     D0 = preferred_clearance(params, tuning)
     _pool(clearance_grid(world, h, D0).size).reserve()
+    kernel_mode.poll()
     if uses_corridor(world, tuning):
         map_graph(world, params, tuning)
 

@@ -12,8 +12,9 @@ So the first ``apf-mujoco plan`` or ``run`` after installing need not wait for
 the compiler. With the kernels not yet cached it runs their Python source
 (*interpreted*) while one background process compiles them into the cache, and
 switches to the compiled kernels at the first plan or replanning step after they
-are there (:func:`switch_when_ready`: never inside a kernel, so a case may be
-planned partly one way, partly the other, with the same result).
+are there (:func:`switch_when_ready`), or inside a long plan at the next point
+where no kernel runs (:func:`poll`): never inside a kernel, so a case may be
+planned partly one way, partly the other, with the same result.
 
 ``APF_MUJOCO_KERNELS`` chooses:
 
@@ -51,6 +52,7 @@ __all__ = [
     "mark_ready",
     "mode",
     "on_switch",
+    "poll",
     "requested_mode",
     "since",
     "switch_when_ready",
@@ -206,11 +208,12 @@ def use_compiled() -> None:
         _State.switches += 1
 
 
-def switch_when_ready() -> bool:
+def switch_when_ready(load: bool = True) -> bool:
     """In a process that runs interpreted while the kernels compile in the
     background: switch to them once they are cached (looked at every
-    :data:`CHECK_EVERY_S` at most). Call it where no kernel runs (before a
-    plan, at a replanning step). Whether this call switched."""
+    :data:`CHECK_EVERY_S` at most), then, with ``load``, call the
+    :func:`on_switch` loaders. Call it where no kernel runs (before a plan, at
+    a replanning step). Whether this call switched."""
     if _State.mode != "interpreted" or not _State.background:
         return False
     now = time.monotonic()
@@ -220,9 +223,19 @@ def switch_when_ready() -> bool:
     if not kernels_ready():
         return False
     use_compiled()
-    for load in list(_State.on_switch):
-        load()
+    for loader in list(_State.on_switch) if load else []:
+        loader()
     return True
+
+
+def poll() -> None:
+    """A point inside a long plan where no kernel runs (the APF's loop, a
+    search's resumption, a map's preparation): switch to the compiled kernels
+    once they are cached, without loading them first (each loads at its
+    first call), so that one long interpreted plan does not outlast the
+    compile by much. Next to nothing in a compiled process."""
+    if _State.mode == "interpreted" and _State.background:
+        switch_when_ready(load=False)
 
 
 def on_switch(load) -> None:

@@ -182,6 +182,7 @@ def prepare(
     t0 = time.perf_counter()
     if planner == "apf":  # the baseline neither checks reachability nor escapes
         return 0.0
+    kernel_mode.poll()
     if world.has_geometry:
         world.free_space(0.0, merge=merge_for(tuning.rules))
     if tuning.rules == "ours" and tuning.enabled("geodesic_escape") and map_is_known(world):
