@@ -116,7 +116,7 @@ def test_an_episode_that_switches_to_compiled_half_way_drives_the_same_path(
     kernel_mode._State.background = True  # as if a background compile ran
     calls = {"n": 0}
 
-    def ready_after_40_steps() -> bool:
+    def ready_after_40_steps(sensed: bool = True) -> bool:
         calls["n"] += 1
         return calls["n"] > 40
 
@@ -141,7 +141,7 @@ def test_a_plan_that_switches_to_compiled_inside_it_finds_the_same_path(interpre
         kernel_mode.use_interpreted()
         kernel_mode._State.background = True
 
-        def ready_at_the_second_look(calls={"n": 0}) -> bool:  # noqa: B006 -- a counter per case
+        def ready_at_the_second_look(sensed=True, calls={"n": 0}) -> bool:  # noqa: B006 -- a counter per case
             calls["n"] += 1
             return calls["n"] >= 2
 
@@ -280,11 +280,35 @@ def test_the_planner_marks_the_cache_ready_once_every_kernel_is_loaded(tmp_path,
     import apf_mujoco.planning.planners as planners
 
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(planners, "_marked", False)
+    monkeypatch.setattr(planners, "_marked", set())
     assert not kernel_mode.kernels_ready()
     warm_up(sensed=True)
-    assert kernel_mode.kernels_ready()
-    assert list(tmp_path.iterdir()) == [kernel_mode._file("ready")]
+    assert kernel_mode.kernels_ready(sensed=False) and kernel_mode.kernels_ready()
+    assert sorted(tmp_path.iterdir()) == sorted(
+        [kernel_mode._file("ready"), kernel_mode._file("ready-plans")]
+    )
+
+
+def test_a_plan_command_switches_once_the_plans_kernels_are_compiled(cold_cache, monkeypatch):
+    """The background compile marks the plans' kernels first: a ``plan``
+    command switches then, a ``run`` (sensed worlds too) once all are there."""
+    monkeypatch.setattr(kernel_mode.subprocess, "Popen", _FakeCompile)
+    monkeypatch.setattr(kernel_mode, "CHECK_EVERY_S", 0.0)
+    loaded = []  # what the planner's loader is asked for after the switch
+    monkeypatch.setattr(kernel_mode._State, "on_switch", [loaded.append])
+    for sensed in (False, True):
+        kernel_mode._file("ready-plans").unlink(missing_ok=True)
+        kernel_mode._file("compiling").unlink(missing_ok=True)
+        with redirect_stderr(io.StringIO()):
+            assert (
+                kernel_mode.choose_kernels(allow_interpreted=True, sensed=sensed) == "interpreted"
+            )
+        kernel_mode.mark_ready(sensed=False)
+        assert kernel_mode.switch_when_ready() is not sensed
+        assert kernel_mode.mode() == ("interpreted" if sensed else "compiled")
+        kernel_mode.use_compiled()
+        kernel_mode._State.background = False
+    assert loaded == [False]  # a plan command loads no sensed-world kernel
 
 
 def test_the_background_compile_gives_up_its_lock_and_records_a_failure(cold_cache, monkeypatch):

@@ -26,7 +26,7 @@ def plan_results(scenario, cases, planner: str) -> list[dict]:
     """Plan every case (geometry only) and return SCENARIO.md result records."""
     from apf_mujoco.planning.planners import warm_up
 
-    kernel_mode.choose_kernels(allow_interpreted=True)  # a fresh install: no wait
+    kernel_mode.choose_kernels(allow_interpreted=True, sensed=False)  # a fresh install: no wait
     warm_up(sensed=False)  # geometry only: the sensed kernels are not used
     out = []
     for case in cases:

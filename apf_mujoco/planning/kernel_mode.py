@@ -77,6 +77,7 @@ class KernelModeError(ValueError):
 
 class _State:
     mode = "compiled"
+    sensed = True  # whether this process waits for the sensed-world kernels too
     background = False  # a compile runs (or ran) in the background for this process
     swapped: ClassVar[list[tuple[object, str, object]]] = []
     on_switch: ClassVar[list] = []  # called after each switch to the compiled kernels
@@ -140,11 +141,15 @@ def _file(kind: str) -> Path | None:
     return None if cache is None else cache / f"apf-mujoco-{kind}-{_tag()}"
 
 
-def kernels_ready() -> bool:
-    """Whether every kernel a plan and a sensed episode use is in the cache
-    (:func:`mark_ready` was called after compiling them, for this Python)."""
-    ready = _file("ready")
-    return ready is not None and ready.is_file()
+def kernels_ready(sensed: bool = True) -> bool:
+    """Whether every kernel a plan and, with ``sensed``, a sensed episode use is
+    in the cache (:func:`mark_ready` was called after compiling them, for this
+    Python). The background compile does the plans' kernels first."""
+    for kind in ("ready",) if sensed else ("ready", "ready-plans"):
+        ready = _file(kind)
+        if ready is not None and ready.is_file():
+            return True
+    return False
 
 
 def _compile_failed() -> bool:
@@ -152,11 +157,12 @@ def _compile_failed() -> bool:
     return failed is not None and failed.is_file()
 
 
-def mark_ready() -> None:
-    """Record that the cache holds every kernel (called by
-    :func:`~apf_mujoco.planning.planners.warm_up` once it has loaded or
-    compiled them all). A cache that cannot be written stays unmarked."""
-    ready, failed = _file("ready"), _file("failed")
+def mark_ready(sensed: bool = True) -> None:
+    """Record that the cache holds every kernel of a plan and, with ``sensed``,
+    of a sensed episode (called by :func:`~apf_mujoco.planning.planners.warm_up`
+    once it has loaded or compiled them). A cache that cannot be written stays
+    unmarked."""
+    ready, failed = _file("ready" if sensed else "ready-plans"), _file("failed")
     if ready is None:
         return
     with contextlib.suppress(OSError):
@@ -164,7 +170,7 @@ def mark_ready() -> None:
         tmp = ready.with_name(f"{ready.name}.{os.getpid()}.tmp")
         tmp.write_text(f"{time.time():.0f}\n")
         os.replace(tmp, ready)
-        if failed is not None:
+        if failed is not None and sensed:
             failed.unlink(missing_ok=True)
 
 
@@ -220,11 +226,11 @@ def switch_when_ready(load: bool = True) -> bool:
     if now - _State.last_check < CHECK_EVERY_S:
         return False
     _State.last_check = now
-    if not kernels_ready():
+    if not kernels_ready(_State.sensed):
         return False
     use_compiled()
     for loader in list(_State.on_switch) if load else []:
-        loader()
+        loader(_State.sensed)
     return True
 
 
@@ -239,7 +245,8 @@ def poll() -> None:
 
 
 def on_switch(load) -> None:
-    """Call ``load()`` after every switch of :func:`switch_when_ready` (the
+    """Call ``load(sensed)`` after every switch of :func:`switch_when_ready`
+    (``sensed``: whether the process waited for the sensed-world kernels; the
     planner loads its compiled kernels there, before the next timed plan)."""
     if load not in _State.on_switch:
         _State.on_switch.append(load)
@@ -311,12 +318,14 @@ def _start_background_compile() -> bool:
     return True
 
 
-def choose_kernels(allow_interpreted: bool) -> str:
+def choose_kernels(allow_interpreted: bool, sensed: bool = True) -> str:
     """Decide, before the first plan, how this process runs the kernels (see the
     module's docstring); the mode chosen. ``allow_interpreted``: whether this
     command may start interpreted while the kernels compile in the background
-    (the command line's ``plan`` and ``run``). Once chosen, later calls only
-    switch to the compiled kernels when they are ready."""
+    (the command line's ``plan`` and ``run``); ``sensed``: whether it needs the
+    sensed-world kernels too (``plan`` does not: it switches once the plans'
+    kernels are compiled, the first half of the compile). Once chosen, later
+    calls only switch to the compiled kernels when they are ready."""
     asked = requested_mode()
     if _State.mode == "interpreted":
         switch_when_ready()
@@ -324,7 +333,7 @@ def choose_kernels(allow_interpreted: bool) -> str:
     if asked == "interpreted":
         use_interpreted()
         return _State.mode
-    if asked == "compiled" or not allow_interpreted or kernels_ready() or _compile_failed():
+    if asked == "compiled" or not allow_interpreted or kernels_ready(sensed) or _compile_failed():
         return _State.mode
     if "numba.core.dispatcher" in sys.modules and _compiled_already():
         return _State.mode  # this process has compiled kernels loaded: keep them
@@ -332,6 +341,7 @@ def choose_kernels(allow_interpreted: bool) -> str:
         return _State.mode
     use_interpreted()
     _State.background = True
+    _State.sensed = sensed
     _State.last_check = time.monotonic()
     print(
         "apf-mujoco: the compiled kernels are not cached yet (first run after installing "

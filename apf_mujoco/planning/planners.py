@@ -192,7 +192,7 @@ def prepare(
 
 _warmed = False
 _warmed_sensed = False
-_marked = False
+_marked: set[str] = set()  # the readiness marks made (kernel_mode.mark_ready)
 
 
 def warm_up(sensed: bool = True) -> None:
@@ -208,7 +208,7 @@ def warm_up(sensed: bool = True) -> None:
     the kernels' Python source (:mod:`~apf_mujoco.planning.kernel_mode`) has
     nothing to load: there it only switches to the compiled kernels once a
     background compile has cached them."""
-    global _warmed, _warmed_sensed, _marked
+    global _warmed, _warmed_sensed
     if kernel_mode.choose_kernels(allow_interpreted=False) == "interpreted":
         return  # their Python source: nothing to load (kernel_mode)
     if not _warmed:
@@ -222,13 +222,16 @@ def warm_up(sensed: bool = True) -> None:
             plan(world, (1.0, 3.0), (5.0, 3.0), Params(), name)
         # the corridor's kernels (a big map's geodesic search: this one is small)
         plan(world, (1.0, 3.0), (5.0, 3.0), Params(), tuning=Tuning(geodesic_corridor_cells=1))
+    if "plans" not in _marked:  # a plan's kernels: the first half of a compile
+        _marked.add("plans")
+        kernel_mode.mark_ready(sensed=False)
     if sensed and not _warmed_sensed:
         _warmed_sensed = True
         from apf_mujoco.planning.replanning import warm_up_sensed
 
         warm_up_sensed()
-    if _warmed_sensed and not _marked:
-        _marked = True
+    if _warmed_sensed and "sensed" not in _marked:
+        _marked.add("sensed")
         kernel_mode.mark_ready()
 
 
