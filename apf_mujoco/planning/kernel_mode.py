@@ -33,6 +33,7 @@ through their modules' globals, so all of them run the one way or the other.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib
 import os
 import pkgutil
@@ -100,11 +101,6 @@ def mode() -> str:
     return _State.mode
 
 
-def switches() -> int:
-    """How many times this process went from interpreted to compiled kernels."""
-    return _State.switches
-
-
 def mark() -> tuple[str, int]:
     """Where this process stands now, for :func:`since`."""
     return _State.mode, _State.switches
@@ -126,12 +122,15 @@ def _cache_dir() -> Path | None:
     return Path(path) if path else None
 
 
+@functools.cache
 def _tag() -> str:
     """What a cache's kernels were compiled for: the Python, numba and numpy
-    (numba keeps one set of kernels per Python in the same folder)."""
-    from importlib.metadata import version
+    (numba keeps one set of kernels per Python in the same folder). Once per
+    process: the modules' own versions (the packages' metadata took 60 ms)."""
+    import numba
+    import numpy
 
-    return f"{sys.implementation.cache_tag}-numba{version('numba')}-numpy{version('numpy')}"
+    return f"{sys.implementation.cache_tag}-numba{numba.__version__}-numpy{numpy.__version__}"
 
 
 def _file(kind: str) -> Path | None:
