@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["grown", "heap_pop", "heap_push", "heapify", "sift_down"]
+__all__ = ["grown", "heap_pop", "heap_push", "heapify", "sift_down", "with_room"]
 
 
 @njit(cache=True, inline="always")
@@ -72,9 +72,20 @@ def heapify(hk, hv, size):
 
 @njit(cache=True, inline="always")
 def grown(a, n):
-    """``a`` with room for more than ``n`` entries: itself, or a copy twice as long."""
-    if n < a.shape[0]:
+    """``a`` with room for more than ``n`` entries: :func:`with_room` for one."""
+    return with_room(a, n, 1)
+
+
+@njit(cache=True, inline="always")
+def with_room(a, n, k):
+    """``a`` with room for ``k`` more entries after its first ``n``: itself, or
+    a copy of those ``n`` twice as long as ``n + k``. Called once before a loop
+    that adds at most ``k`` entries, never inside it: a call that may allocate
+    in the body of a search's innermost loop keeps the compiler from holding
+    the loop's arrays in registers, which cost the searches 1.5-2 x their time
+    per cell (the same results)."""
+    if n + k <= a.shape[0]:
         return a
-    b = np.empty(2 * max(n, 1), dtype=a.dtype)
+    b = np.empty(2 * (n + k), dtype=a.dtype)
     b[:n] = a[:n]
     return b

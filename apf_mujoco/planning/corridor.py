@@ -72,7 +72,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.binary_heap import grown, heap_pop, heap_push
+from apf_mujoco.planning.binary_heap import grown, heap_pop, heap_push, with_room
 
 __all__ = [
     "BLOCK",
@@ -270,13 +270,15 @@ def _seeded_queue(n, m, sources, source_d, cx, cy, boxes):
 def _relax(indptr, indices, weights, v, d, dist, hk, hv, size, cx, cy, boxes):
     """Relax the edges of the piece ``v`` settled at ``d``: each neighbour made
     nearer is pushed, keyed as in :func:`_seeded_queue`. Returns the heap."""
+    k = indptr[v + 1] - indptr[v]
+    if size + k > hk.shape[0]:  # room for every edge, not in the loop
+        hk = with_room(hk, size, k)
+        hv = with_room(hv, size, k)
     for e in range(indptr[v], indptr[v + 1]):
         u = indices[e]
         nd = d + weights[e]
         if nd < dist[u]:
             dist[u] = nd
-            hk = grown(hk, size)
-            hv = grown(hv, size)
             key = nd
             if boxes.shape[0]:
                 key += _to_boxes(cx[u], cy[u], boxes)

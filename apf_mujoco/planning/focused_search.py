@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.binary_heap import grown, heap_pop, heap_push, heapify
+from apf_mujoco.planning.binary_heap import heap_pop, heap_push, heapify, with_room
 from apf_mujoco.planning.geodesic_grid import _move_cost
 from apf_mujoco.planning.grid_search import _mark_targets, _settle
 
@@ -84,6 +84,7 @@ def _focused_search(
     size, n_touched = state[0], state[1]
     left = _mark_targets(targets, done, mark, stamp)
     settled = 0
+    n_moves = delta.shape[0]
     while size > 0 and left > allowed and hk[0] <= bound and settled != max_settled:
         _, c = heap_pop(hk, hv, size)
         size -= 1
@@ -99,7 +100,12 @@ def _focused_search(
         band_next[c] = band_head[0, b]
         band_head[0, b] = c
         band_head[1, b] += 1
-        for mv in range(delta.shape[0]):
+        if n_touched + n_moves > touched.shape[0]:  # room for every move, not in the loop
+            touched = with_room(touched, n_touched, n_moves)
+        if size + n_moves > hk.shape[0]:
+            hk = with_room(hk, size, n_moves)
+            hv = with_room(hv, size, n_moves)
+        for mv in range(n_moves):
             cc = c + delta[mv]
             if done[cc]:
                 continue
@@ -107,13 +113,10 @@ def _focused_search(
             if nd < dist[cc]:
                 if not listed[cc]:
                     listed[cc] = True
-                    touched = grown(touched, n_touched)
                     touched[n_touched] = cc
                     n_touched += 1
                 dist[cc] = nd
                 nxt[cc] = c
-                hk = grown(hk, size)
-                hv = grown(hv, size)
                 heap_push(hk, hv, size, nd + _to_box(cc, W, pad, h, box), cc)
                 size += 1
     state[0], state[1] = size, n_touched

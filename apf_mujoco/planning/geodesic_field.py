@@ -117,6 +117,8 @@ class GeodesicField:
         self.exhausted = False
         self._pool = pool if pool is not None else _ScratchPool(self._clr_flat.shape[0])
         self._scratch: _Scratch | None = None
+        #: The corridor (its ``allowed`` array) whose blocks the set's distances are filled for.
+        self._filled_for: np.ndarray | None = None
         self._e_node = np.zeros(0, dtype=np.int64)
         self._state = np.zeros(3, dtype=np.int64)
         #: Cells settled by this field's searches, restarts and rebases included
@@ -136,6 +138,11 @@ class GeodesicField:
         s = self._scratch
         if s is None or s.owner is not self:
             s = self._scratch = self._pool.acquire(self)
+            self._filled_for = None
+            if self.corridor is None:
+                s.fill_all()
+            else:  # a lazy set: the seeds' distances now, the corridor's when searched
+                s.fill_cells(self._seeds)
             self._start()
         elif self._pool.sets[-1] is not s:
             self._pool.used(s)
@@ -395,6 +402,7 @@ class GeodesicField:
             piece, corridor = _NO_CORRIDOR
         else:
             piece, corridor = self.corridor.graph.label, self.corridor.allowed
+            self._fill_corridor(sc)
         self._e_node, self._e_next, settled = _search(
             self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
             self._head, self._e_node, self._e_next, self._state, delta, via1, via2, length,
@@ -405,6 +413,18 @@ class GeodesicField:
         self.work += int(settled)
         if self.corridor is not None and self.corridor.tube and self._state[2] == 0:
             self._leave_a_cut_tube(cells, targets, bound, allowed)
+
+    def _fill_corridor(self, sc: _Scratch) -> None:
+        """Fill the distances of the blocks of the corridor's pieces in a lazy
+        set (:mod:`~apf_mujoco.planning.search_arrays`), once per corridor."""
+        assert self.corridor is not None
+        allowed = self.corridor.allowed
+        if sc.ready is None or self._filled_for is allowed:  # (a set filled whole)
+            return
+        g = self.corridor.graph
+        blocks = np.unique(g.piece_blocks[allowed])
+        sc.fill_blocks(blocks, g.blocks_shape[0], g.block, self.shape, _PAD)
+        self._filled_for = allowed
 
     def _leave_a_cut_tube(self, cells: np.ndarray, targets, bound: float, allowed: int) -> None:
         """The search ran out of cells in the tube with targets still unsettled

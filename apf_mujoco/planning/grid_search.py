@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from apf_mujoco.planning.binary_heap import grown
+from apf_mujoco.planning.binary_heap import with_room
 from apf_mujoco.planning.geodesic_grid import _cost_factor, _move_cost
 
 
@@ -68,6 +68,7 @@ def _search(
     cur, n_entries, live = state[0], state[1], state[2]
     left = _mark_targets(targets, done, mark, stamp)
     settled = 0
+    n_moves = delta.shape[0]
     while live > 0 and left > allowed and cur * h <= bound:
         slot = cur % _SLOTS
         e = head[slot]
@@ -79,7 +80,10 @@ def _search(
             if done[c]:
                 continue
             settled, left, d, fc = _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left)
-            for mv in range(delta.shape[0]):
+            if n_entries + n_moves > e_node.shape[0]:  # room for every move, not in the loop
+                e_node = with_room(e_node, n_entries, n_moves)
+                e_next = with_room(e_next, n_entries, n_moves)
+            for mv in range(n_moves):
                 cc = c + delta[mv]
                 if done[cc] or (in_corridor and not corridor[piece[cc]]):
                     continue
@@ -90,8 +94,6 @@ def _search(
                     dist[cc] = nd
                     nxt[cc] = c
                     b = max(int(nd / h), cur + 1)
-                    e_node = grown(e_node, n_entries)
-                    e_next = grown(e_next, n_entries)
                     s2 = b % _SLOTS
                     e_node[n_entries] = cc
                     e_next[n_entries] = head[s2]

@@ -40,6 +40,7 @@ from apf_mujoco.planning.plan_result import (
 )
 from apf_mujoco.planning.regression_search import erase_loops, regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
+from apf_mujoco.planning.search_arrays import compile_fills
 from apf_mujoco.planning.world import WorldView, map_is_known, merge_for
 
 __all__ = [
@@ -222,6 +223,7 @@ def warm_up(sensed: bool = True) -> None:
             plan(world, (1.0, 3.0), (5.0, 3.0), Params(), name)
         # the corridor's kernels (a big map's geodesic search: this one is small)
         plan(world, (1.0, 3.0), (5.0, 3.0), Params(), tuning=Tuning(geodesic_corridor_cells=1))
+        compile_fills()  # (that plan's sets are the pool's, filled: a big map's are lazy)
     if "plans" not in _marked:  # a plan's kernels: the first half of a compile
         _marked.add("plans")
         kernel_mode.mark_ready(sensed=False)
