@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_geodesic import _field, _reference_dijkstra
 
-from apf_mujoco.planning import geodesic, search_arrays
+from apf_mujoco.planning import geodesic, geodesic_field, search_arrays
 from apf_mujoco.planning.binary_heap import with_room
 from apf_mujoco.planning.scenario import Box, Params, Tuning
 from apf_mujoco.planning.world import WorldView
@@ -25,9 +25,11 @@ def test_with_room_keeps_the_array_or_copies_its_first_entries():
 
 
 @pytest.mark.parametrize("focused", [False, True], ids=["dijkstra", "a-star"])
-def test_queues_grown_many_times_give_the_reference_distances(focused):
+def test_queues_grown_many_times_give_the_reference_distances(focused, monkeypatch):
     """A 70 x 70 grid with walls, the queue's arrays cut to the seeds: they
-    grow many times, and every distance is the textbook Dijkstra's."""
+    grow many times (in Dijkstra's order the search stops each time its lists
+    are full and is called again), and every distance is the textbook Dijkstra's."""
+    monkeypatch.setattr(geodesic_field, "_MIN_ENTRIES", 0)  # grown 4 x at a time
     rng = np.random.default_rng(7)
     free = rng.random((70, 70)) > 0.15
     factor = 1.0 + rng.random((70, 70))
@@ -38,9 +40,22 @@ def test_queues_grown_many_times_give_the_reference_distances(focused):
     names = ("_hk", "_hv", "_e_node") if focused else ("_e_node", "_e_next")
     for name in names:
         setattr(field, name, getattr(field, name)[:2].copy())
+    if focused:  # and its distance bands cut to the first metre (the way reaches 9 m)
+        field._band_head = field._band_head[:, :1].copy()
     every = np.arange(free.size)
     field.settle(every)
     assert all(len(getattr(field, name)) >= 32 for name in names)  # grown
+    if focused:  # every settled cell in the list of its band, once
+        bands = field._band_head
+        assert bands.shape[1] >= 9 and int(bands[1].sum()) == field._settled
+        sc = field._arrays()
+        for b in range(bands.shape[1]):
+            listed, c = [], bands[0, b]
+            while c >= 0:
+                listed.append(c)
+                c = sc.band_next[c]
+            assert len(listed) == bands[1, b]
+            assert all(int(sc.dist[c] / geodesic_field._BAND) == b for c in listed)
     ref = _reference_dijkstra(free, factor, seeds, seed_dist, 0.1)
     fin = np.isfinite(ref)
     dist = field.distances(every)

@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.binary_heap import heap_pop, heap_push, heapify, with_room
+from apf_mujoco.planning.binary_heap import heap_pop, heap_push, heapify
 from apf_mujoco.planning.geodesic_grid import _move_cost
 from apf_mujoco.planning.grid_search import _mark_targets, _settle
 
@@ -78,33 +77,35 @@ def _focused_search(
     Each settled cell joins the list of its distance band
     (``band_head[0, int(dist / band_w)]``, linked by ``band_next``, and
     counted in ``band_head[1]``: what
-    :func:`~apf_mujoco.planning.search_update._rewind_bands` reads). Returns the
-    heap, ``touched`` and ``band_head`` (grown if needed) and how many cells it
-    settled."""
+    :func:`~apf_mujoco.planning.search_update._rewind_bands` reads). Returns how
+    many cells it settled and whether it stopped because ``touched``, the heap
+    or ``band_head`` had no room for the next cell: then the caller gives them
+    more room and calls again with a new ``stamp``, and the search goes on as
+    one search would (none of them is grown in here: a call that may allocate in
+    the search's loop keeps the compiler from holding its arrays in registers)."""
     size, n_touched = state[0], state[1]
     left = _mark_targets(targets, done, mark, stamp)
     settled = 0
     n_moves = delta.shape[0]
+    full = False
     while size > 0 and left > allowed and hk[0] <= bound and settled != max_settled:
+        c = hv[0]
+        if (
+            n_touched + n_moves > touched.shape[0]
+            or size + n_moves > min(hk.shape[0], hv.shape[0])
+            or (not done[c] and int(dist[c] / band_w) >= band_head.shape[1])
+        ):
+            full = True
+            break
         _, c = heap_pop(hk, hv, size)
         size -= 1
         if done[c]:
             continue
         settled, left, d, fc = _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left)
         b = int(d / band_w)
-        if b >= band_head.shape[1]:
-            more = np.full((2, 2 * b + 2), -1, dtype=np.int64)
-            more[1] = 0
-            more[:, : band_head.shape[1]] = band_head
-            band_head = more
         band_next[c] = band_head[0, b]
         band_head[0, b] = c
         band_head[1, b] += 1
-        if n_touched + n_moves > touched.shape[0]:  # room for every move, not in the loop
-            touched = with_room(touched, n_touched, n_moves)
-        if size + n_moves > hk.shape[0]:
-            hk = with_room(hk, size, n_moves)
-            hv = with_room(hv, size, n_moves)
         for mv in range(n_moves):
             cc = c + delta[mv]
             if done[cc]:
@@ -120,4 +121,4 @@ def _focused_search(
                 heap_push(hk, hv, size, nd + _to_box(cc, W, pad, h, box), cc)
                 size += 1
     state[0], state[1] = size, n_touched
-    return hk, hv, touched, band_head, settled
+    return settled, full

@@ -47,6 +47,9 @@ REWIND_MAX_CELLS = 50_000
 #: Width (m) of the distance bands of an A*-order search's settled cells.
 _BAND = 1.0
 
+#: The fewest entries the bucket queue's lists are grown to (:meth:`GeodesicField.settle`).
+_MIN_ENTRIES = 16_384
+
 #: The piece labels and corridor of a search without a corridor (never read).
 _NO_CORRIDOR = (np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.bool_))
 
@@ -403,16 +406,29 @@ class GeodesicField:
         else:
             piece, corridor = self.corridor.graph.label, self.corridor.allowed
             self._fill_corridor(sc)
-        self._e_node, self._e_next, settled = _search(
-            self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
-            self._head, self._e_node, self._e_next, self._state, delta, via1, via2, length,
-            self.h, sc.mark, sc.stamp, targets, allowed, float(bound),
-            self.corridor is not None, piece, corridor,
-        )  # fmt: skip
-        self._settled += int(settled)
-        self.work += int(settled)
+        full = True
+        while full:  # (the entry lists given more room each time they ran out)
+            settled, full = _search(
+                self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
+                self._head, self._e_node, self._e_next, self._state, delta, via1, via2, length,
+                self.h, sc.mark, sc.stamp, targets, allowed, float(bound),
+                self.corridor is not None, piece, corridor,
+            )  # fmt: skip
+            self._settled += int(settled)
+            self.work += int(settled)
+            if full:
+                self._more_entries(len(delta))
+                sc.stamp += 1  # (the targets are marked anew)
         if self.corridor is not None and self.corridor.tube and self._state[2] == 0:
             self._leave_a_cut_tube(cells, targets, bound, allowed)
+
+    def _more_entries(self, moves: int) -> None:
+        """Room in the bucket queue's entry lists for some four times the entries in
+        use (at least a cell's ``moves`` more): their first entries kept."""
+        n = int(self._state[1])
+        cap = max(4 * n, n + moves, _MIN_ENTRIES)
+        self._e_node = _grown_to(self._e_node, n, cap)
+        self._e_next = _grown_to(self._e_next, n, cap)
 
     def _fill_corridor(self, sc: _Scratch) -> None:
         """Fill the distances of the blocks of the corridor's pieces in a lazy
@@ -454,18 +470,43 @@ class GeodesicField:
             self._box = box
             _rekey(self._hk, self._hv, size, sc.dist, self._W, _PAD, self.h, box)
         delta, via1, via2, length = self._tables
-        self._hk, self._hv, self._e_node, self._band_head, settled = _focused_search(
-            self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
-            self._hk, self._hv, self._state, self._e_node, delta, via1, via2, length, self.h,
-            self._W, _PAD, sc.mark, sc.stamp, targets, allowed, float(bound), box,
-            -1 if self.budget is None else self.budget, self._band_head, sc.band_next,
-            _BAND, sc.listed,
-        )  # fmt: skip
+        settled, full = 0, True
+        while full:  # (its arrays given more room each time they ran out)
+            budget = -1 if self.budget is None else self.budget - settled
+            n, full = _focused_search(
+                self._clr_flat, self.margin, self._D0, self._cost, sc.dist, sc.nxt, sc.done,
+                self._hk, self._hv, self._state, self._e_node, delta, via1, via2, length,
+                self.h, self._W, _PAD, sc.mark, sc.stamp, targets, allowed, float(bound), box,
+                budget, self._band_head, sc.band_next, _BAND, sc.listed,
+            )  # fmt: skip
+            settled += int(n)
+            if full:
+                self._more_room_focused(sc, len(delta))
+                sc.stamp += 1  # (the targets are marked anew)
         if self.budget is not None:
             self.budget -= int(settled)
             if self.budget <= 0 and int(np.count_nonzero(~sc.done[targets])) > allowed:
                 self.exhausted = self._state[0] > 0 and self._hk[0] <= bound
         return int(settled)
+
+    def _more_room_focused(self, sc: _Scratch, moves: int) -> None:
+        """Room in an A*-order search's heap and list of touched cells for some four
+        times their entries (at least a cell's ``moves`` more), and distance bands
+        up to twice the next cell's: their entries kept."""
+        size, n = int(self._state[0]), int(self._state[1])
+        if size + moves > min(len(self._hk), len(self._hv)):
+            cap = max(4 * size, size + moves, _MIN_ENTRIES)
+            self._hk = _grown_to(self._hk, size, cap)
+            self._hv = _grown_to(self._hv, size, cap)
+        if n + moves > len(self._e_node):
+            self._e_node = _grown_to(self._e_node, n, max(4 * n, n + moves, _MIN_ENTRIES))
+        bands = self._band_head.shape[1]
+        b = int(sc.dist[self._hv[0]] / _BAND) if size else 0
+        if b >= bands:
+            more = np.full((2, 2 * b + 2), -1, dtype=np.int64)
+            more[1] = 0
+            more[:, :bands] = self._band_head
+            self._band_head = more
 
     def distances(self, cells: np.ndarray) -> np.ndarray:
         """The geodesic distance of each cell to the goal where it is settled,
@@ -500,6 +541,13 @@ class GeodesicField:
         nxt = self._arrays().nxt
         p = int(self._padded(np.array([c]))[0])
         return self._unpadded(_chain(nxt, p))
+
+
+def _grown_to(a: np.ndarray, n: int, cap: int) -> np.ndarray:
+    """A new array of ``cap`` entries of ``a``'s type holding its first ``n``."""
+    b = np.empty(cap, dtype=a.dtype)
+    b[:n] = a[:n]
+    return b
 
 
 @njit(cache=True)

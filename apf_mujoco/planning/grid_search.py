@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from numba import njit
 
-from apf_mujoco.planning.binary_heap import with_room
 from apf_mujoco.planning.geodesic_grid import _cost_factor, _move_cost
 
 
@@ -39,8 +38,10 @@ def _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left):
     return settled + 1, left, dist[c], _cost_factor(clr[c], D0, cost)
 
 
-#: Slots of the bucket queue's ring: a move spans at most 5 buckets (see :func:`_search`).
+#: Slots of the bucket queue's ring: a move spans at most 5 buckets (see
+#: :func:`_search`). A power of two: a bucket's slot is ``b & _SLOT_MASK``.
 _SLOTS = 8
+_SLOT_MASK = _SLOTS - 1
 
 
 @njit(cache=True)
@@ -63,26 +64,33 @@ def _search(
     from a cell of bucket b lands in bucket b + 1 or later, so the cells of one
     bucket cannot improve each other and settling bucket after bucket is exact.
     A move costs at most ``0.5 h sqrt(5) * 4 < 5 h``: it spans at most 5 buckets.
-    ``state`` holds [current bucket, entries in use, live entries]. Returns the
-    entry lists (grown if needed) and how many cells it settled."""
+    ``state`` holds [current bucket, entries in use, live entries]. Returns how
+    many cells it settled and whether it stopped because the entry lists
+    ``e_node``, ``e_next`` had no room left for a cell's moves: then the caller
+    gives them more room and calls again with a new ``stamp``, and the search
+    goes on as one search would. The lists are never grown in here: a call that
+    may allocate in the search's loop keeps the compiler from holding the loop's
+    arrays in registers (it cost the search some 1.5 x its time per cell)."""
     cur, n_entries, live = state[0], state[1], state[2]
     left = _mark_targets(targets, done, mark, stamp)
     settled = 0
     n_moves = delta.shape[0]
+    room = min(e_node.shape[0], e_next.shape[0]) - n_moves  # the last entry a cell may start at
+    full = False
     while live > 0 and left > allowed and cur * h <= bound:
-        slot = cur % _SLOTS
+        slot = cur & _SLOT_MASK
         e = head[slot]
         head[slot] = -1
         while e >= 0 and left > allowed:
+            if n_entries > room:
+                full = True
+                break
             c = e_node[e]
             e = e_next[e]
             live -= 1
             if done[c]:
                 continue
             settled, left, d, fc = _settle(c, clr, D0, cost, dist, done, mark, stamp, settled, left)
-            if n_entries + n_moves > e_node.shape[0]:  # room for every move, not in the loop
-                e_node = with_room(e_node, n_entries, n_moves)
-                e_next = with_room(e_next, n_entries, n_moves)
             for mv in range(n_moves):
                 cc = c + delta[mv]
                 if done[cc] or (in_corridor and not corridor[piece[cc]]):
@@ -94,7 +102,7 @@ def _search(
                     dist[cc] = nd
                     nxt[cc] = c
                     b = max(int(nd / h), cur + 1)
-                    s2 = b % _SLOTS
+                    s2 = b & _SLOT_MASK
                     e_node[n_entries] = cc
                     e_next[n_entries] = head[s2]
                     head[s2] = n_entries
@@ -105,4 +113,4 @@ def _search(
             break
         cur += 1
     state[0], state[1], state[2] = cur, n_entries, live
-    return e_node, e_next, settled
+    return settled, full
