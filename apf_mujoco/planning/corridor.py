@@ -72,7 +72,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.binary_heap import grown, heap_pop, heap_push, with_room
+from apf_mujoco.planning.binary_heap import grown, heap_pop, heap_push
 
 __all__ = [
     "BLOCK",
@@ -269,11 +269,10 @@ def _seeded_queue(n, m, sources, source_d, cx, cy, boxes):
 @njit(cache=True, inline="always")
 def _relax(indptr, indices, weights, v, d, dist, hk, hv, size, cx, cy, boxes):
     """Relax the edges of the piece ``v`` settled at ``d``: each neighbour made
-    nearer is pushed, keyed as in :func:`_seeded_queue`. Returns the heap."""
-    k = indptr[v + 1] - indptr[v]
-    if size + k > hk.shape[0]:  # room for every edge, not in the loop
-        hk = with_room(hk, size, k)
-        hv = with_room(hv, size, k)
+    nearer is pushed, keyed as in :func:`_seeded_queue`. Returns the heap's size.
+    The heap has room for every push: a piece is settled once, so a search
+    pushes at most its sources and each edge once (and a call that may
+    allocate in the search's loop would keep its arrays out of registers)."""
     for e in range(indptr[v], indptr[v + 1]):
         u = indices[e]
         nd = d + weights[e]
@@ -284,7 +283,7 @@ def _relax(indptr, indices, weights, v, d, dist, hk, hv, size, cx, cy, boxes):
                 key += _to_boxes(cx[u], cy[u], boxes)
             heap_push(hk, hv, size, key, u)
             size += 1
-    return hk, hv, size
+    return size
 
 
 @njit(cache=True)
@@ -311,7 +310,7 @@ def _dijkstra(indptr, indices, weights, sources, source_d, other, limit):
         done[v] = True
         if d + (other[v] if other.shape[0] else 0.0) > limit:
             continue
-        hk, hv, size = _relax(indptr, indices, weights, v, d, dist, hk, hv, size, none, none, nob)
+        size = _relax(indptr, indices, weights, v, d, dist, hk, hv, size, none, none, nob)
     return dist, np.inf
 
 
@@ -349,7 +348,7 @@ def _astar(indptr, indices, weights, cx, cy, sources, source_d, targets, boxes, 
             far = max(far, d)
             if left == 0:
                 limit = (1.0 + slack) * far + margin
-        hk, hv, size = _relax(indptr, indices, weights, v, d, dist, hk, hv, size, cx, cy, boxes)
+        size = _relax(indptr, indices, weights, v, d, dist, hk, hv, size, cx, cy, boxes)
     return dist, np.inf
 
 
