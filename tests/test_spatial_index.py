@@ -17,6 +17,7 @@ import pytest
 
 from apf_mujoco.planning import packed_world
 from apf_mujoco.planning.apf import apf_steps, field_params, goal_clearances
+from apf_mujoco.planning.clearance import segment_clearance_below
 from apf_mujoco.planning.forces import net_force, net_force_rows
 from apf_mujoco.planning.geometry import (
     FACE,
@@ -304,6 +305,25 @@ def test_segment_clearance_is_the_reference_to_the_bit(world):
     for cap in (0.0, 0.2, 1.0):  # capped: exactly min(clearance, cap)
         want_cap = np.minimum(np.array(path_want), cap)
         assert world.path_clearances(path, cap=cap).tobytes() == want_cap.tobytes()
+
+
+def test_a_segment_test_asked_up_to_its_threshold_has_the_exact_answer(world):
+    """RS, the loop erasure and the leave tests ask ``clearance >= t`` of the
+    query stopped at ``t`` (:func:`segment_clearance_below`): the value is
+    ``min(clearance, max(t, 0))`` to the bit and every test answers as the
+    reference's, thresholds at and below 0 too."""
+    rng = np.random.default_rng(12)
+    size = world.size[0]
+    a = queries(rng, size, 200)
+    b = a + rng.normal(0.0, 1.0, a.shape) * rng.choice([0.05, 0.5, 3.0], (len(a), 1))
+    k = world.kernel
+    for (ax, ay), (bx, by) in zip(a.tolist(), b.tolist(), strict=True):
+        want = ref_segment_clearance(ax, ay, bx, by, world)
+        for t in (-0.5, 0.0, 1e-300, 0.05, 0.2, want, 1.0):
+            got = segment_clearance_below(ax, ay, bx, by, k, t)
+            assert got == min(want, max(t, 0.0))
+            assert (got >= t) == (want >= t) and (got < t) == (want < t)
+            assert (got > 0.0) == (want > 0.0) or t <= 0.0
 
 
 def test_near_features_are_the_reference_rows(world):

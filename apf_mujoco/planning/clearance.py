@@ -251,6 +251,16 @@ def segment_clearance(ax, ay, bx, by, w):
     return _segment_clearance_below(ax, ay, bx, by, w, np.inf)
 
 
+@njit(cache=True, inline="always")
+def segment_clearance_below(ax, ay, bx, by, w, cap):
+    """``min(segment_clearance(AB), max(cap, 0))``, to the bit: the query
+    visits only what lies within that of the segment, not the way to the
+    nearest obstacle across open space. A test ``clearance >= t`` (or ``< t``)
+    asked with ``cap = t`` has the exact answer (for ``t <= 0`` too: a
+    clearance below 0 is returned whole)."""
+    return _segment_clearance_below(ax, ay, bx, by, w, max(cap, 0.0))
+
+
 @njit(cache=True)
 def path_clearances(path, w, cap):
     """Clearance of every segment of a polyline ``path`` (n, 2) -> (n-1,), each

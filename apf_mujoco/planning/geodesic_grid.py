@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.clearance import segment_clearance
+from apf_mujoco.planning.clearance import segment_clearance_below
 from apf_mujoco.planning.scenario import Tuning
 from apf_mujoco.planning.shape_features import _box_feature
 from apf_mujoco.planning.world import WorldView
@@ -158,7 +158,7 @@ def _near_cells(px, py, radius, clr, pad, margin, h, w, min_clear):
             cx = (i + 0.5) * h
             cy = (j + 0.5) * h
             dd = math.sqrt((cx - px) ** 2 + (cy - py) ** 2)
-            if dd > radius or segment_clearance(px, py, cx, cy, w) < min_clear:
+            if dd > radius or segment_clearance_below(px, py, cx, cy, w, min_clear) < min_clear:
                 continue
             cells[m] = j * nx + i
             dists[m] = dd

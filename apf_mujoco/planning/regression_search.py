@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.geometry import segment_clearance
+from apf_mujoco.planning.clearance import segment_clearance_below
 from apf_mujoco.planning.world import WorldView
 
 
@@ -48,8 +48,11 @@ def tolerant_regression_indices(path, clr, D0, keep_fraction, w):
         low = min(D0, clr[a], clr[j])
         while j + 1 < n:
             need = min(low, clr[j + 1])
-            c = segment_clearance(path[a, 0], path[a, 1], path[j + 1, 0], path[j + 1, 1], w)
-            if c < keep_fraction * need:
+            t = keep_fraction * need  # (the clearance asked only as far as the test reads)
+            c = segment_clearance_below(
+                path[a, 0], path[a, 1], path[j + 1, 0], path[j + 1, 1], w, t
+            )
+            if c < t:
                 break
             low = need
             j += 1
@@ -152,7 +155,10 @@ def loop_erasure_indices(path, seg_clear, radius, D0, keep_fraction, w):
             js = np.sort(cand[:nc])[::-1]
             for j in js:
                 need = keep_fraction * min(D0, _range_min(table, i, j))
-                c = segment_clearance(path[i, 0], path[i, 1], path[j, 0], path[j, 1], w)
+                # (asked only as far as the test reads: at least a hair above 0)
+                c = segment_clearance_below(
+                    path[i, 0], path[i, 1], path[j, 0], path[j, 1], w, max(need, 1e-300)
+                )
                 if c > 0.0 and c >= need:
                     best = j
                     break

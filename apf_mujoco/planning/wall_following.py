@@ -52,6 +52,7 @@ import shapely
 from numba import njit
 from shapely.geometry import LineString, MultiPolygon, Point
 
+from apf_mujoco.planning.clearance import segment_clearance_below
 from apf_mujoco.planning.geometry import BOUNDARY_TOL, nearest_feature, segment_clearance
 from apf_mujoco.planning.perception import Scan, visible_sides
 from apf_mujoco.planning.scenario import RULE_SETS, Tuning
@@ -556,7 +557,7 @@ def _may_leave(qx, qy, gx, gy, leave_below, lookahead, keep, avoid, avoid_radius
     look = min(lookahead, dist)
     ex = qx + dgx * look / dist
     ey = qy + dgy * look / dist
-    return segment_clearance(qx, qy, ex, ey, w) >= keep
+    return segment_clearance_below(qx, qy, ex, ey, w, keep) >= keep
 
 
 @njit(cache=True)
