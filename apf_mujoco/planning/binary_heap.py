@@ -79,11 +79,11 @@ def grown(a, n):
 @njit(cache=True, inline="always")
 def with_room(a, n, k):
     """``a`` with room for ``k`` more entries after its first ``n``: itself, or
-    a copy of those ``n`` twice as long as ``n + k``. Called once before a loop
-    that adds at most ``k`` entries, never inside it: a call that may allocate
-    in the body of a search's innermost loop keeps the compiler from holding
-    the loop's arrays in registers, which cost the searches 1.5-2 x their time
-    per cell (the same results)."""
+    a copy of those ``n`` twice as long as ``n + k``. The geodesic searches'
+    kernels never call it: a call that may allocate in a search's loop keeps
+    the compiler from holding the loop's arrays in registers (it cost them
+    1.5-2 x their time per cell), so they return when full and their caller
+    gives them room (:meth:`~apf_mujoco.planning.geodesic_field.GeodesicField.settle`)."""
     if n + k <= a.shape[0]:
         return a
     b = np.empty(2 * (n + k), dtype=a.dtype)

@@ -544,7 +544,9 @@ class GeodesicField:
 
 
 def _grown_to(a: np.ndarray, n: int, cap: int) -> np.ndarray:
-    """A new array of ``cap`` entries of ``a``'s type holding its first ``n``."""
+    """A new array of ``cap`` entries of ``a``'s type holding its first ``n``
+    (:func:`~apf_mujoco.planning.binary_heap.with_room` in Python: that kernel,
+    called from here, would be compiled for each array type in a timed plan)."""
     b = np.empty(cap, dtype=a.dtype)
     b[:n] = a[:n]
     return b

@@ -34,6 +34,7 @@ from apf_mujoco.planning.clearance import (
     path_clearances,
     point_clearances,
     segment_clearance,
+    segment_clearance_below,
 )
 from apf_mujoco.planning.feature_rows import near_features, nearest_feature, obstacle_features
 from apf_mujoco.planning.packed_world import (
@@ -76,6 +77,7 @@ __all__ = [
     "point_clearances",
     "polyline_length",
     "segment_clearance",
+    "segment_clearance_below",
 ]
 
 #: A C-space clearance within this (m) of 0 is on the boundary: round-off of a

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from apf_mujoco.planning.clearance import segment_clearance_below
+from apf_mujoco.planning.geometry import segment_clearance_below
 from apf_mujoco.planning.world import WorldView
 
 

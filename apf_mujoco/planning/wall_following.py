@@ -52,8 +52,12 @@ import shapely
 from numba import njit
 from shapely.geometry import LineString, MultiPolygon, Point
 
-from apf_mujoco.planning.clearance import segment_clearance_below
-from apf_mujoco.planning.geometry import BOUNDARY_TOL, nearest_feature, segment_clearance
+from apf_mujoco.planning.geometry import (
+    BOUNDARY_TOL,
+    nearest_feature,
+    segment_clearance,
+    segment_clearance_below,
+)
 from apf_mujoco.planning.perception import Scan, visible_sides
 from apf_mujoco.planning.scenario import RULE_SETS, Tuning
 from apf_mujoco.planning.world import SIGN_CAP, WorldView, merge_for
