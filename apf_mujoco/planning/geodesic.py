@@ -43,12 +43,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from apf_mujoco.planning.geodesic_field import GeodesicField
-from apf_mujoco.planning.geodesic_grid import _grid_shape
 from apf_mujoco.planning.geodesic_grid import cell_clearances as cell_clearances
 from apf_mujoco.planning.geodesic_grid import clearance_grid as clearance_grid
 from apf_mujoco.planning.geodesic_way import geodesic_field, geodesic_way, way_on
@@ -56,6 +55,10 @@ from apf_mujoco.planning.geodesic_way import map_graph as map_graph
 from apf_mujoco.planning.geodesic_way import prepare_geodesic as prepare_geodesic
 from apf_mujoco.planning.geodesic_way import uses_corridor as uses_corridor
 from apf_mujoco.planning.geodesic_way import uses_focused_search as uses_focused_search
+from apf_mujoco.planning.narrow_passages import FINER_MAX_CELLS as FINER_MAX_CELLS
+from apf_mujoco.planning.narrow_passages import FINER_OFFSET as FINER_OFFSET
+from apf_mujoco.planning.narrow_passages import FINEST_CELL as FINEST_CELL
+from apf_mujoco.planning.narrow_passages import finer_tunings
 from apf_mujoco.planning.scenario import Params, Tuning
 from apf_mujoco.planning.world import SIGN_CAP, WorldView, map_is_known, merge_for
 
@@ -147,16 +150,6 @@ def _escape_points(
     return pts
 
 
-#: :func:`finer_way`: the finest cell (m) tried, and the clearance its cells need
-#: (at most ``tuning.min_wall_offset``), as a fraction of the cell: a passage of
-#: C-space width ``w`` is resolved by cells of about ``w / 1.5`` or finer.
-FINEST_CELL = 0.025
-FINER_OFFSET = 0.25
-#: :func:`finer_way`: the most cells a finer grid may have (``tuning.geodesic_max_cells``
-#: if more): 0.05 m cells in a 100 m world, 0.1 m in a 200 m one.
-FINER_MAX_CELLS = 4_000_000
-
-
 def finer_way(
     world: WorldView,
     start: Sequence[float],
@@ -165,25 +158,18 @@ def finer_way(
     tuning: Tuning,
 ) -> np.ndarray | None:
     """The way from ``start`` to ``goal`` on grids of half, a quarter, ... the
-    cell of ``tuning``'s (down to :data:`FINEST_CELL`, and to the finest cell
-    that keeps :data:`FINER_MAX_CELLS`), for a passage the grid does not
-    resolve (their cells need a clearance of :data:`FINER_OFFSET` cells, at most
-    ``tuning.min_wall_offset``); ``None`` when the free C-space itself does not
-    connect them (the exact test, :meth:`WorldView.connected`), none of those
-    grids does, or ``finer_grid`` is switched off. Each finer grid is built once
-    per world view and kept."""
+    cell of ``tuning``'s (:func:`~apf_mujoco.planning.narrow_passages.finer_tunings`),
+    for a passage the grid does not resolve; ``None`` when the free C-space
+    itself does not connect them (the exact test, :meth:`WorldView.connected`),
+    none of those grids does, or ``finer_grid`` is switched off. Each finer grid
+    is built once per world view and kept -- by the map's preparation where it
+    finds a passage narrower than the cell
+    (:func:`~apf_mujoco.planning.narrow_passages.prepare_finer_grids`), else here."""
     if not tuning.enabled("finer_grid") or not map_is_known(world):
         return None
     if not world.connected(start, goal, merge=merge_for(tuning.rules)):
         return None
-    W, H = world.size
-    h = _grid_shape(world, tuning)[0]
-    cells = max(tuning.geodesic_max_cells, FINER_MAX_CELLS)
-    finest = max(FINEST_CELL, math.sqrt(W * H / cells))
-    while h > finest * 1.25:
-        h = max(0.5 * h, finest)
-        offset = min(tuning.min_wall_offset, FINER_OFFSET * h)
-        fine = replace(tuning, geodesic_cell=h, geodesic_max_cells=cells, min_wall_offset=offset)
+    for fine in finer_tunings(world, tuning):
         way = geodesic_way(world, start, goal, params, fine)
         if way is not None:
             return way

@@ -31,6 +31,7 @@ from apf_mujoco.planning.inflation import (
     preferred_clearance,
     smooth_clearance,
 )
+from apf_mujoco.planning.narrow_passages import prepare_finer_grids
 from apf_mujoco.planning.plan_result import (
     PlannerError,
     PlanResult,
@@ -176,9 +177,11 @@ def prepare(
     """Build, once per world view, what every plan on it reuses -- the free
     C-space polygons of the reachability check and, on known maps with rules
     ``ours``, the geodesic grid's clearances and its coarse graph
-    (:mod:`apf_mujoco.planning.corridor`) -- and return the milliseconds it took
-    (about 0 when the view was prepared already). :func:`plan` calls it before
-    its clock starts and reports the time as ``prepare_ms``."""
+    (:mod:`apf_mujoco.planning.corridor`), and the finer grids of passages
+    narrower than its cell (:mod:`apf_mujoco.planning.narrow_passages`) -- and
+    return the milliseconds it took (about 0 when the view was prepared
+    already). :func:`plan` calls it before its clock starts and reports the
+    time as ``prepare_ms``."""
     tuning = tuning or Tuning()
     t0 = time.perf_counter()
     if planner == "apf":  # the baseline neither checks reachability nor escapes
@@ -188,6 +191,7 @@ def prepare(
         world.free_space(0.0, merge=merge_for(tuning.rules))
     if tuning.rules == "ours" and tuning.enabled("geodesic_escape") and map_is_known(world):
         prepare_geodesic(world, params, tuning)
+        prepare_finer_grids(world, params, tuning)
     return (time.perf_counter() - t0) * 1e3
 
 

@@ -59,6 +59,7 @@ from apf_mujoco.planning.escape import Escape, EscapeState, follow_escape
 from apf_mujoco.planning.geodesic import geodesic_way
 from apf_mujoco.planning.geodesic_way import prepare_seen_map
 from apf_mujoco.planning.moving_obstacles import MIN_HITS, MovingObstacles, evasion
+from apf_mujoco.planning.narrow_passages import prepare_finer_grids
 from apf_mujoco.planning.perception import ObstacleMemory, Scan, _grid_components, scan_obstacles
 from apf_mujoco.planning.plan_result import PlannerError, PlanResult, finite_point
 from apf_mujoco.planning.regression_search import regression_search
@@ -173,11 +174,16 @@ class Replanner:
         """Build, before the first control step, what the replanning reuses step
         after step (rules ``"ours"``, sensed worlds: the seen map's search arrays
         and the static part of its grid,
-        :func:`~apf_mujoco.planning.geodesic_way.prepare_seen_map`); the
+        :func:`~apf_mujoco.planning.geodesic_way.prepare_seen_map`; in a
+        partially known world also the static map's finer grids, where it has
+        passages narrower than the cell,
+        :func:`~apf_mujoco.planning.narrow_passages.prepare_finer_grids`); the
         milliseconds it took."""
         t0 = time.perf_counter()
         if self.seen is not None:
             prepare_seen_map(self.static_view, self.params, self.tuning)
+            if self.knowledge == "partial":
+                prepare_finer_grids(self.static_view, self.params, self.tuning)
         return (time.perf_counter() - t0) * 1e3
 
     @property
