@@ -60,11 +60,19 @@ from apf_mujoco.planning.geodesic import geodesic_way
 from apf_mujoco.planning.geodesic_way import prepare_seen_map
 from apf_mujoco.planning.moving_obstacles import MIN_HITS, MovingObstacles, evasion
 from apf_mujoco.planning.narrow_passages import prepare_finer_grids
-from apf_mujoco.planning.perception import ObstacleMemory, Scan, _grid_components, scan_obstacles
+from apf_mujoco.planning.perception import (
+    GROUP_LINK,
+    ObstacleMemory,
+    Scan,
+    _grid_components,
+    _grid_parents,
+    scan_obstacles,
+)
 from apf_mujoco.planning.plan_result import PlannerError, PlanResult, finite_point
 from apf_mujoco.planning.regression_search import regression_search
 from apf_mujoco.planning.scenario import Case, Params, Scenario, Tuning
 from apf_mujoco.planning.seen_map import SeenMapEscape, standing_still
+from apf_mujoco.planning.spatial_index import _grid
 from apf_mujoco.planning.tendency import MovingTendency
 from apf_mujoco.planning.wall_following import (
     WallFollowResult,
@@ -506,3 +514,12 @@ def warm_up_sensed() -> None:
         memory.update(scan)
         memory.update(simulate_scan((2.2, 3.1), [Box((4.0, 3.0), (0.4, 3.0))], 3.0, 36))
         memory.groups()
+    # kernels a long drive calls straight from Python, which the drive above does
+    # not reach: the partial map's filter of the hits (the clearances of points),
+    # the memory's groups made anew after a point is forgotten, and the point
+    # index of a view of many points
+    static = WorldView((8.0, 6.0), 0.2, boxes=(Box((1.0, 1.0), (0.5, 0.5)),))
+    for view in (world, static):
+        view.clearances(np.ascontiguousarray(pts))
+    _grid_parents(np.ascontiguousarray(pts), float(GROUP_LINK))
+    _grid(np.ascontiguousarray(pts), np.ascontiguousarray(pts), 0.1)
