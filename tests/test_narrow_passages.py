@@ -131,25 +131,49 @@ def test_a_partial_worlds_preparation_builds_its_static_maps_finer_grids():
     assert 0.05 not in _grids(ru.static_view)
 
 
-def test_a_prepared_view_is_not_tested_again(monkeypatch):
-    """Every plan prepares its view first (outside its clock, inside the
-    caller's wait): the test for narrow passages runs once per view, not per plan."""
+def _calls_of(monkeypatch, name: str) -> list:
+    """The calls of ``narrow_passages.<name>`` from now on (one entry each)."""
     from apf_mujoco.planning import narrow_passages
 
     calls = []
-    kernel = narrow_passages._component_cells
+    function = getattr(narrow_passages, name)
 
     def counted(*args):
         calls.append(1)
-        return kernel(*args)
+        return function(*args)
 
-    monkeypatch.setattr(narrow_passages, "_component_cells", counted)
+    monkeypatch.setattr(narrow_passages, name, counted)
+    return calls
+
+
+def test_a_prepared_view_is_not_tested_again(monkeypatch):
+    """Every plan prepares its view first (outside its clock, inside the
+    caller's wait): the test for narrow passages runs once per view, not per plan."""
+    calls = _calls_of(monkeypatch, "_component_cells")
     scn = _wall_world(0.45)
     world = _view(scn)
     for gx in (15.0, 12.0, 17.0):
         res = plan(world, (3.0, 5.0), (gx, 15.0), scn.params, "improved-apf-rs", scn.tuning)
         assert res.success, res.reason
     assert len(calls) == 2  # the 0.1 m grid, then the 0.05 m one (which resolves the slot)
+
+
+@pytest.mark.parametrize("gap", [0.45, 1.0])  # a map with a narrow passage and one without
+def test_a_prepared_view_prepared_again_makes_no_finer_tuning(monkeypatch, gap):
+    """Preparing a view prepared before (every plan does) does not walk the
+    finer levels again: no finer tuning made (each a validated ``Tuning``, some
+    0.2 ms of a 1 ms plan), the grids as they were."""
+    calls = _calls_of(monkeypatch, "finer_tunings")
+    scn = _wall_world(gap)
+    world = _view(scn)
+    first = prepare_finer_grids(world, scn.params, scn.tuning)
+    grids = _grids(world)
+    assert (first, len(calls)) == ((1, 1) if gap < 0.5 else (0, 1))
+    assert prepare_finer_grids(world, scn.params, scn.tuning) == 0
+    assert len(calls) == 1 and _grids(world) == grids
+    coarser = dataclasses.replace(scn.tuning, geodesic_cell=0.2)  # another grid: tested anew
+    prepare_finer_grids(world, scn.params, coarser)
+    assert len(calls) == 2
 
 
 def test_on_a_big_map_preparing_builds_the_first_finer_level_only():

@@ -167,12 +167,18 @@ def prepare_finer_grids(world: WorldView, params: Params, tuning: Tuning) -> int
     passages need; on a big one the next level would be four times the
     cells, and on the maps measured its test there found splits no plan
     needed -- :func:`finer_way` builds such a grid on first use, as before).
-    Returns how many grids were built. Their search arrays are not made here:
-    a finer grid's are lazy, filled only where a search goes
-    (:mod:`~apf_mujoco.planning.search_arrays`)."""
+    Returns how many grids were built (0 for a view prepared so before: the
+    levels are not walked again, no finer tuning made). Their search arrays
+    are not made here: a finer grid's are lazy, filled only where a search
+    goes (:mod:`~apf_mujoco.planning.search_arrays`)."""
     if not tuning.enabled("finer_grid") or not map_is_known(world):
         return 0
     D0 = preferred_clearance(params, tuning)
+    key = (_grid_shape(world, tuning)[0], D0, tuning.min_wall_offset, tuning.rules)
+    key += (tuning.geodesic_max_cells,)
+    done = world.memo("finer_grids_prepared")
+    if key in done:  # (every plan prepares its view: the second time costs nothing)
+        return 0
     built = 0
     coarser = tuning
     for fine in finer_tunings(world, tuning):
@@ -185,4 +191,5 @@ def prepare_finer_grids(world: WorldView, params: Params, tuning: Tuning) -> int
         map_graph(world, params, fine)
         built += 1
         coarser = fine
+    done[key] = True
     return built
