@@ -70,6 +70,7 @@ __all__ = [
     "check_frame_size",
     "check_writable",
     "interruption_reported",
+    "json_text",
     "mark_committed",
     "output_format",
     "raise_if_interrupted",
@@ -767,8 +768,75 @@ def _clean(obj):
     return obj
 
 
+def json_text(data: object) -> str:
+    """``data`` as JSON text, NaN and inf as ``null``: an object one member a
+    line (indented by one space a level), a list holding objects or lists one
+    item a line (a path one point a line), any other list on one line.
+
+    The same value as ``json.dumps(data, indent=1)`` after the NaN clean-up,
+    made by the C encoder a line or a path at a time: the pure-Python encoder
+    that any ``indent`` selects took about 4 ms a case on the paths of a
+    ``plan --json``, more than the plans of ``paper_like`` themselves."""
+    out: list[str] = []
+    _encode(data, 0, out)
+    return "".join(out)
+
+
+_ENCODER = json.JSONEncoder(allow_nan=False)  # (no indent: the C encoder)
+_NUMBER = (float, int)
+
+
+def _encode(obj: object, level: int, out: list[str]) -> None:
+    pad = "\n" + " " * (level + 1)
+    if isinstance(obj, dict) and obj:
+        out.append("{")
+        for n, (k, v) in enumerate(obj.items()):
+            out.append(pad if n == 0 else "," + pad)
+            out.append(_ENCODER.encode(_key(k)) + ": ")
+            _encode(v, level + 1, out)
+        out.append("\n" + " " * level + "}")
+    elif isinstance(obj, (list, tuple)) and obj and all(_is_point(v) for v in obj):
+        text = _leaf(obj)  # "[[x, y], [x, y]]": no "], [" but between points
+        out.append("[" + pad + text[1:-1].replace("], [", "]," + pad + "[") + "\n")
+        out.append(" " * level + "]")
+    elif isinstance(obj, (list, tuple)) and any(isinstance(v, (dict, list, tuple)) for v in obj):
+        out.append("[")
+        for n, v in enumerate(obj):
+            out.append(pad if n == 0 else "," + pad)
+            _encode(v, level + 1, out)
+        out.append("\n" + " " * level + "]")
+    else:
+        out.append(_leaf(obj))
+
+
+def _is_point(v: object) -> bool:
+    """A non-empty list of numbers (or None): written on one line."""
+    return (
+        isinstance(v, (list, tuple))
+        and len(v) > 0
+        and all(c is None or isinstance(c, _NUMBER) for c in v)
+    )
+
+
+def _leaf(obj: object) -> str:
+    try:
+        return _ENCODER.encode(obj)
+    except ValueError:  # a NaN or inf in it
+        return _ENCODER.encode(_clean(obj))
+
+
+def _key(k: object) -> str:
+    """An object's key as JSON writes it (a string; numbers, booleans and None
+    as their JSON text), else the ``TypeError`` ``json.dumps`` raises."""
+    if isinstance(k, str):
+        return k
+    if k is None or isinstance(k, (bool, int, float)):
+        return json.dumps(k)
+    raise TypeError(f"keys must be str, int, float, bool or None, not {type(k).__name__}")
+
+
 def write_json(path: str | os.PathLike, data: object, what: str = "JSON") -> Path:
-    """Write ``data`` as JSON, atomically."""
+    """Write ``data`` as JSON (:func:`json_text`), atomically."""
     with atomic_path(path, what) as tmp:
-        tmp.write_text(json.dumps(_clean(data), indent=1) + "\n")
+        tmp.write_text(json_text(data) + "\n")
     return Path(path)
