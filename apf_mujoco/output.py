@@ -783,7 +783,6 @@ def json_text(data: object) -> str:
 
 
 _ENCODER = json.JSONEncoder(allow_nan=False)  # (no indent: the C encoder)
-_NUMBER = (float, int)
 
 
 def _encode(obj: object, level: int, out: list[str]) -> None:
@@ -795,9 +794,13 @@ def _encode(obj: object, level: int, out: list[str]) -> None:
             out.append(_ENCODER.encode(_key(k)) + ": ")
             _encode(v, level + 1, out)
         out.append("\n" + " " * level + "}")
-    elif isinstance(obj, (list, tuple)) and obj and all(_is_point(v) for v in obj):
-        text = _leaf(obj)  # "[[x, y], [x, y]]": no "], [" but between points
-        out.append("[" + pad + text[1:-1].replace("], [", "]," + pad + "[") + "\n")
+    elif (
+        isinstance(obj, (list, tuple))
+        and obj
+        and isinstance(obj[0], (list, tuple))
+        and (points := _points_text(obj))
+    ):
+        out.append("[" + pad + points[1:-1].replace("], [", "]," + pad + "[") + "\n")
         out.append(" " * level + "]")
     elif isinstance(obj, (list, tuple)) and any(isinstance(v, (dict, list, tuple)) for v in obj):
         out.append("[")
@@ -809,20 +812,30 @@ def _encode(obj: object, level: int, out: list[str]) -> None:
         out.append(_leaf(obj))
 
 
-def _is_point(v: object) -> bool:
-    """A non-empty list of numbers (or None): written on one line."""
-    return (
-        isinstance(v, (list, tuple))
-        and len(v) > 0
-        and all(c is None or isinstance(c, _NUMBER) for c in v)
-    )
+def _points_text(obj: list | tuple) -> str:
+    """``obj`` on one line if it is a list of flat lists of numbers (a path),
+    else ``""``: told from its text (one C call, no Python loop over the
+    points) -- no string, no object, one ``[`` a item, and every item a list
+    (``"[["`` first, ``"]]"`` last and ``"], ["`` between each two)."""
+    text = _leaf(obj)
+    n = len(obj)
+    if (
+        '"' not in text
+        and "{" not in text
+        and text.startswith("[[")
+        and text.endswith("]]")
+        and text.count("[") == n + 1
+        and text.count("], [") == n - 1
+    ):
+        return text
+    return ""
 
 
 def _leaf(obj: object) -> str:
     try:
         return _ENCODER.encode(obj)
-    except ValueError:  # a NaN or inf in it
-        return _ENCODER.encode(_clean(obj))
+    except ValueError:  # a NaN or inf in it (a value: null; a key: "NaN", as json writes keys)
+        return json.dumps(_clean(obj))
 
 
 def _key(k: object) -> str:

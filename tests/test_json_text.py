@@ -90,3 +90,18 @@ def test_what_json_cannot_write_is_refused_as_by_json():
         json_text({"a": object()})
     with pytest.raises(TypeError):
         json_text({(1, 2): 0})
+
+
+@pytest.mark.parametrize(
+    "tricky",
+    [
+        [[1, 2], ["], [", 3]],  # a string with the points' separator in it
+        [[1], 5, [[2]]],  # brackets that add up, not every item a list
+        [[1, [2]], [3]],
+        [[{}], [1]],
+        [[1.0, math.nan], [2.0, 3.0]],
+        ([], {math.inf: None}),  # a key json writes as "Infinity"
+    ],
+)
+def test_lists_that_only_look_like_paths(tricky):
+    assert json.loads(json_text(tricky)) == json.loads(_reference(tricky))
