@@ -161,8 +161,8 @@ def test_a_prepared_view_is_not_tested_again(monkeypatch):
 @pytest.mark.parametrize("gap", [0.45, 1.0])  # a map with a narrow passage and one without
 def test_a_prepared_view_prepared_again_makes_no_finer_tuning(monkeypatch, gap):
     """Preparing a view prepared before (every plan does) does not walk the
-    finer levels again: no finer tuning made (each a validated ``Tuning``, some
-    0.2 ms of a 1 ms plan), the grids as they were."""
+    finer levels again: no finer tuning made (each a validated ``Tuning``: some
+    65 of the 75 us of preparing a prepared ``paper_like`` view), the grids as they were."""
     calls = _calls_of(monkeypatch, "finer_tunings")
     scn = _wall_world(gap)
     world = _view(scn)
