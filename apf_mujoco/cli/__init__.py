@@ -111,12 +111,27 @@ DELEGATED = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser of every command (those of :data:`DELEGATED` parse their own)."""
-    from apf_mujoco.cli.import_map import add_import_map_command
+#: The commands :func:`build_parser` parses, by the module that adds their
+#: parser (``sweep`` and ``sweep-summary`` come together).
+_COMMAND_GROUPS = {
+    "plan": ("plan",),
+    "run": ("run",),
+    "import-map": ("import-map",),
+    "sweep": ("sweep", "sweep-summary"),
+}
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command (those of :data:`DELEGATED` parse their own).
+
+    With ``command`` one of them (the first argument: ``main`` passes it), the
+    parser of that command alone: the others are neither built nor imported
+    (the ``sweep`` parsers' modules and ``run``'s replanner list took some
+    80 ms of a one-case ``plan``'s start). Every other parse is the same: the
+    first argument picks the command, so no other one could be chosen."""
     from apf_mujoco.cli.parsing import EPILOG, HelpFormatter, _Parser
-    from apf_mujoco.cli.plan import add_plan_command
-    from apf_mujoco.cli.run import add_run_command
+
+    group = next((g for g, names in _COMMAND_GROUPS.items() if command in names), None)
 
     p = _Parser(
         prog="apf-mujoco",
@@ -138,12 +153,24 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="COMMAND",
         help="'apf-mujoco COMMAND --help' lists the options of COMMAND",
     )
-    add_plan_command(sub)
-    add_run_command(sub)
-    add_import_map_command(sub)
-    from apf_mujoco.bench.sweep import add_sweep_commands
+    if group in (None, "plan"):
+        from apf_mujoco.cli.plan import add_plan_command
 
-    add_sweep_commands(sub, HelpFormatter)  # sweep, sweep-summary
+        add_plan_command(sub)
+    if group in (None, "run"):
+        from apf_mujoco.cli.run import add_run_command
+
+        add_run_command(sub)
+    if group in (None, "import-map"):
+        from apf_mujoco.cli.import_map import add_import_map_command
+
+        add_import_map_command(sub)
+    if group in (None, "sweep"):
+        from apf_mujoco.bench.sweep import add_sweep_commands
+
+        add_sweep_commands(sub, HelpFormatter)  # sweep, sweep-summary
+    if group is not None:
+        return p
     # commands with parsers of their own (their --help lists their options)
     for name, (_, text) in DELEGATED.items():
         sub.add_parser(name, help=text, add_help=False)
@@ -253,7 +280,7 @@ def _main(argv: Sequence[str] | None) -> int:
 
     try:
         try:
-            args = build_parser().parse_args(argv)
+            args = build_parser(argv[0] if argv else None).parse_args(argv)
         except SystemExit as e:  # --help, --version
             return e.code if isinstance(e.code, int) else EXIT_OK
         return args.func(args)
