@@ -128,6 +128,14 @@ def _component_cells(indptr, indices, label, least):
 LEAST_PIECES = 8
 
 
+def _grid_key(world: WorldView, params: Params, tuning: Tuning) -> tuple:
+    """What a grid of ``tuning`` on ``world`` depends on (its cell, the clearance
+    its costs keep, the least its cells need, the free space's merge): the key of
+    the memos of this module."""
+    h = _grid_shape(world, tuning)[0]
+    return (h, preferred_clearance(params, tuning), tuning.min_wall_offset, merge_for(tuning.rules))
+
+
 def grid_splits_free_space(world: WorldView, params: Params, tuning: Tuning) -> bool:
     """Whether the geodesic grid of ``tuning`` splits a component of ``world``'s
     free C-space into two or more components of at least :data:`LEAST_PIECES`
@@ -138,7 +146,7 @@ def grid_splits_free_space(world: WorldView, params: Params, tuning: Tuning) -> 
     prepares its view) costs nothing."""
     h, nx, _ = _grid_shape(world, tuning)
     merge = merge_for(tuning.rules)
-    key = (h, preferred_clearance(params, tuning), tuning.min_wall_offset, merge)
+    key = _grid_key(world, params, tuning)
     memo = world.memo("grid_splits")
     if key in memo:
         return memo[key]
@@ -174,8 +182,7 @@ def prepare_finer_grids(world: WorldView, params: Params, tuning: Tuning) -> int
     if not tuning.enabled("finer_grid") or not map_is_known(world):
         return 0
     D0 = preferred_clearance(params, tuning)
-    key = (_grid_shape(world, tuning)[0], D0, tuning.min_wall_offset, tuning.rules)
-    key += (tuning.geodesic_max_cells,)
+    key = (*_grid_key(world, params, tuning), tuning.geodesic_max_cells)
     done = world.memo("finer_grids_prepared")
     if key in done:  # (every plan prepares its view: the second time costs nothing)
         return 0

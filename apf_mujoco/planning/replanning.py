@@ -519,7 +519,8 @@ def warm_up_sensed() -> None:
     # the memory's groups made anew after a point is forgotten, and the point
     # index of a view of many points
     static = WorldView((8.0, 6.0), 0.2, boxes=(Box((1.0, 1.0), (0.5, 0.5)),))
+    hits = np.ascontiguousarray(pts)
     for view in (world, static):
-        view.clearances(np.ascontiguousarray(pts))
-    _grid_parents(np.ascontiguousarray(pts), float(GROUP_LINK))
-    _grid(np.ascontiguousarray(pts), np.ascontiguousarray(pts), 0.1)
+        view.clearances(hits)
+    _grid_parents(hits, float(GROUP_LINK))
+    _grid(hits, hits, 0.1)
